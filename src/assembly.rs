@@ -1,0 +1,1 @@
+//! Assembly .scad per candidate, written with tera templates from `templates/`.

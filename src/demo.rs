@@ -1,0 +1,1 @@
+//! The built-in demo: procedural objects, no files needed.

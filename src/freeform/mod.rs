@@ -1,0 +1,1 @@
+//! Free-form holders: shells grown on the object's surface until they hold it by form closure.

@@ -1,0 +1,1 @@
+//! Gaussian radial-basis-function interpolation of grip strength.

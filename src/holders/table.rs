@@ -1,0 +1,1 @@
+//! Holder parameter and grip-strength tables loaded from `data/`.

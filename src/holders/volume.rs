@@ -1,0 +1,1 @@
+//! Printed volume V(x) of each holder, matching the rendered module.

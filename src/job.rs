@@ -1,0 +1,1 @@
+//! The job file (TOML): the user contract, parsed and validated.

@@ -1,0 +1,481 @@
+//! Reading and writing meshes: OBJ, STL (binary and ASCII), OFF and 3MF.
+//!
+//! Every loader rejects what would poison later stages with an error naming the file: empty or
+//! truncated files, bad indices, NaN/infinite coordinates. Every writer goes through
+//! [`crate::fsout`], so an interrupted write never leaves a half-written file behind.
+
+use super::Mesh;
+use nalgebra::Point3;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+/// Why a mesh file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// The file could not be opened or read.
+    #[error("{path}: cannot read mesh: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file exists but holds no triangles.
+    #[error("{path}: no geometry (the file holds no triangles); export the mesh again")]
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file is cut short.
+    #[error("{path}: truncated: {detail}")]
+    Truncated {
+        /// The file.
+        path: PathBuf,
+        /// What was expected.
+        detail: String,
+    },
+    /// A line or record could not be parsed.
+    #[error("{path}:{line}: {detail}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 when the format has no lines).
+        line: usize,
+        /// What is wrong.
+        detail: String,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("{path}: vertex {index} has a non-finite coordinate ({value}); fix or re-export the mesh")]
+    NonFinite {
+        /// The file.
+        path: PathBuf,
+        /// 1-based vertex number.
+        index: usize,
+        /// The offending coordinates as text.
+        value: String,
+    },
+    /// The extension is not one we read or write.
+    #[error("{path}: unsupported mesh format (use .obj, .stl, .off or .3mf)")]
+    UnsupportedFormat {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Writing failed.
+    #[error("{path}: cannot write mesh: {detail}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        detail: String,
+    },
+}
+
+fn lower_ext(path: &Path) -> String {
+    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
+}
+
+/// Loads a mesh by extension (.obj, .stl, .off, .3mf), in the file's own units.
+pub fn load(path: &Path) -> Result<Mesh, MeshError> {
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), source })?;
+    if bytes.is_empty() {
+        return Err(MeshError::Empty { path: path.to_path_buf() });
+    }
+    let mesh = match lower_ext(path).as_str() {
+        "obj" => parse_obj(path, &bytes)?,
+        "stl" => parse_stl(path, &bytes)?,
+        "off" => parse_off(path, &bytes)?,
+        "3mf" => parse_3mf(path, &bytes)?,
+        _ => return Err(MeshError::UnsupportedFormat { path: path.to_path_buf() }),
+    };
+    if mesh.triangles.is_empty() {
+        return Err(MeshError::Empty { path: path.to_path_buf() });
+    }
+    for (i, p) in mesh.vertices.iter().enumerate() {
+        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+            return Err(MeshError::NonFinite {
+                path: path.to_path_buf(),
+                index: i + 1,
+                value: format!("{} {} {}", p.x, p.y, p.z),
+            });
+        }
+    }
+    Ok(mesh)
+}
+
+fn perr(path: &Path, line: usize, detail: impl Into<String>) -> MeshError {
+    MeshError::Parse { path: path.to_path_buf(), line, detail: detail.into() }
+}
+
+/// Parses Wavefront OBJ: `v` and `f` lines (polygons fan-triangulated, `v/vt/vn` and negative
+/// indices accepted); everything else is ignored.
+pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    let text = std::str::from_utf8(bytes).map_err(|_| perr(path, 0, "not a text file (OBJ must be text)"))?;
+    let mut m = Mesh::default();
+    let mut face = Vec::with_capacity(8);
+    for (ln, line) in text.lines().enumerate() {
+        let ln = ln + 1;
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let mut c = [0.0; 3];
+                for x in c.iter_mut() {
+                    let tok = it.next().ok_or_else(|| perr(path, ln, "vertex needs 3 coordinates"))?;
+                    *x = tok.parse::<f64>().map_err(|_| perr(path, ln, format!("bad coordinate '{tok}'")))?;
+                }
+                m.vertices.push(Point3::new(c[0], c[1], c[2]));
+            }
+            Some("f") => {
+                face.clear();
+                for tok in it {
+                    let idx = tok.split('/').next().unwrap_or("");
+                    let i: i64 = idx.parse().map_err(|_| perr(path, ln, format!("bad face index '{tok}'")))?;
+                    let n = m.vertices.len() as i64;
+                    let abs = if i > 0 { i - 1 } else if i < 0 { n + i } else { -1 };
+                    if abs < 0 || abs >= n {
+                        return Err(perr(path, ln, format!("face index {i} out of range (have {n} vertices)")));
+                    }
+                    face.push(abs as u32);
+                }
+                if face.len() < 3 {
+                    return Err(perr(path, ln, "face needs at least 3 vertices"));
+                }
+                for k in 1..face.len() - 1 {
+                    m.triangles.push([face[0], face[k], face[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(m)
+}
+
+/// Parses STL, binary or ASCII. A binary file must be exactly `84 + 50 * n` bytes long.
+pub fn parse_stl(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    let looks_ascii = bytes.starts_with(b"solid") && {
+        let head = &bytes[..bytes.len().min(1000)];
+        head.windows(5).any(|w| w == b"facet") || bytes.len() < 84
+    };
+    let mut m = Mesh::default();
+    if looks_ascii {
+        let text = std::str::from_utf8(bytes).map_err(|_| perr(path, 0, "ASCII STL is not valid text"))?;
+        let mut corner = Vec::with_capacity(3);
+        let mut in_facet = false;
+        for (ln, line) in text.lines().enumerate() {
+            let mut it = line.split_whitespace();
+            match it.next() {
+                Some("facet") => {
+                    in_facet = true;
+                    corner.clear();
+                }
+                Some("vertex") => {
+                    let mut c = [0.0; 3];
+                    for x in c.iter_mut() {
+                        let tok = it.next().ok_or_else(|| perr(path, ln + 1, "vertex needs 3 coordinates"))?;
+                        *x = tok.parse().map_err(|_| perr(path, ln + 1, format!("bad coordinate '{tok}'")))?;
+                    }
+                    corner.push(Point3::new(c[0], c[1], c[2]));
+                }
+                Some("endfacet") => {
+                    if corner.len() != 3 {
+                        return Err(perr(path, ln + 1, format!("facet has {} vertices, expected 3", corner.len())));
+                    }
+                    let base = m.vertices.len() as u32;
+                    m.vertices.extend_from_slice(&corner);
+                    m.triangles.push([base, base + 1, base + 2]);
+                    in_facet = false;
+                }
+                _ => {}
+            }
+        }
+        if in_facet {
+            return Err(MeshError::Truncated { path: path.to_path_buf(), detail: "file ends inside a facet".into() });
+        }
+    } else {
+        if bytes.len() < 84 {
+            return Err(MeshError::Truncated {
+                path: path.to_path_buf(),
+                detail: format!("binary STL needs an 84-byte header, file has {} bytes", bytes.len()),
+            });
+        }
+        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
+        let want = 84 + 50 * n;
+        if bytes.len() < want {
+            return Err(MeshError::Truncated {
+                path: path.to_path_buf(),
+                detail: format!(
+                    "header says {n} triangles ({want} bytes) but the file has {} bytes ({} whole triangles)",
+                    bytes.len(),
+                    (bytes.len() - 84) / 50
+                ),
+            });
+        }
+        let f = |o: usize| f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as f64;
+        for t in 0..n {
+            let o = 84 + 50 * t + 12;
+            let base = m.vertices.len() as u32;
+            for k in 0..3 {
+                let p = o + 12 * k;
+                m.vertices.push(Point3::new(f(p), f(p + 4), f(p + 8)));
+            }
+            m.triangles.push([base, base + 1, base + 2]);
+        }
+    }
+    // STL is a triangle soup: share identical corners so topology checks see a surface.
+    Ok(m.weld(0.0))
+}
+
+/// Parses OFF (`OFF` header, counts, vertices, polygon faces).
+pub fn parse_off(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    let text = std::str::from_utf8(bytes).map_err(|_| perr(path, 0, "OFF must be text"))?;
+    let mut toks = text
+        .lines()
+        .enumerate()
+        .flat_map(|(ln, l)| l.split('#').next().unwrap_or("").split_whitespace().map(move |t| (ln + 1, t)));
+    let (ln, head) = toks.next().ok_or_else(|| MeshError::Empty { path: path.to_path_buf() })?;
+    let mut first = None;
+    if head != "OFF" {
+        if let Some(rest) = head.strip_prefix("OFF") {
+            first = Some((ln, rest));
+        } else {
+            return Err(perr(path, ln, "missing OFF header"));
+        }
+    }
+    let mut next = |what: &str| -> Result<(usize, &str), MeshError> {
+        if let Some(f) = first.take() {
+            if !f.1.is_empty() {
+                return Ok(f);
+            }
+        }
+        toks.next().ok_or_else(|| MeshError::Truncated { path: path.to_path_buf(), detail: format!("file ends before {what}") })
+    };
+    let num = |(ln, t): (usize, &str)| -> Result<f64, MeshError> {
+        t.parse::<f64>().map_err(|_| perr(path, ln, format!("bad number '{t}'")))
+    };
+    let nv = num(next("vertex count")?)? as usize;
+    let nf = num(next("face count")?)? as usize;
+    let _ne = next("edge count")?;
+    let mut m = Mesh::default();
+    for _ in 0..nv {
+        let x = num(next("vertex")?)?;
+        let y = num(next("vertex")?)?;
+        let z = num(next("vertex")?)?;
+        m.vertices.push(Point3::new(x, y, z));
+    }
+    for _ in 0..nf {
+        let (ln, t) = next("face")?;
+        let k = num((ln, t))? as usize;
+        let mut f = Vec::with_capacity(k);
+        for _ in 0..k {
+            let (ln, t) = next("face index")?;
+            let i = num((ln, t))? as usize;
+            if i >= nv {
+                return Err(perr(path, ln, format!("face index {i} out of range (have {nv} vertices)")));
+            }
+            f.push(i as u32);
+        }
+        if k < 3 {
+            return Err(perr(path, ln, "face needs at least 3 vertices"));
+        }
+        for j in 1..k - 1 {
+            m.triangles.push([f[0], f[j], f[j + 1]]);
+        }
+    }
+    Ok(m)
+}
+
+/// Returns the value of attribute `name` inside one XML tag's text.
+fn xml_attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let mut rest = tag;
+    while let Some(pos) = rest.find(name) {
+        let before_ok = pos == 0 || rest.as_bytes()[pos - 1].is_ascii_whitespace();
+        let after = &rest[pos + name.len()..];
+        let after_trim = after.trim_start();
+        if before_ok && after_trim.starts_with('=') {
+            let v = after_trim[1..].trim_start();
+            let q = v.chars().next()?;
+            if q == '"' || q == '\'' {
+                let end = v[1..].find(q)?;
+                return Some(&v[1..1 + end]);
+            }
+        }
+        rest = &rest[pos + name.len()..];
+    }
+    None
+}
+
+/// Parses a 3MF package: every `<vertex>`/`<triangle>` of `3D/3dmodel.model`, scaled to mm
+/// by the model's `unit`.
+pub fn parse_3mf(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes))
+        .map_err(|e| perr(path, 0, format!("not a 3MF (zip) package: {e}")))?;
+    let name = (0..zip.len())
+        .filter_map(|i| zip.by_index(i).ok().map(|f| f.name().to_string()))
+        .find(|n| n.to_ascii_lowercase().ends_with(".model"))
+        .ok_or_else(|| perr(path, 0, "3MF package has no .model part"))?;
+    let mut xml = String::new();
+    zip.by_name(&name)
+        .map_err(|e| perr(path, 0, e.to_string()))?
+        .read_to_string(&mut xml)
+        .map_err(|e| perr(path, 0, format!("{name}: {e}")))?;
+    let mut scale = 1.0;
+    let mut m = Mesh::default();
+    let mut objects_base = 0u32;
+    for raw in xml.split('<').skip(1) {
+        let tag = raw.split('>').next().unwrap_or("");
+        let tname = tag.split_whitespace().next().unwrap_or("");
+        let local = tname.rsplit(':').next().unwrap_or(tname);
+        match local {
+            "model" => {
+                scale = match xml_attr(tag, "unit").unwrap_or("millimeter") {
+                    "micron" => 0.001,
+                    "centimeter" => 10.0,
+                    "inch" => 25.4,
+                    "foot" => 304.8,
+                    "meter" => 1000.0,
+                    _ => 1.0,
+                }
+            }
+            "vertices" => objects_base = m.vertices.len() as u32,
+            "vertex" => {
+                let g = |a: &str| -> Result<f64, MeshError> {
+                    xml_attr(tag, a)
+                        .and_then(|v| v.parse::<f64>().ok())
+                        .ok_or_else(|| perr(path, 0, format!("vertex without numeric '{a}'")))
+                };
+                m.vertices.push(Point3::new(g("x")? * scale, g("y")? * scale, g("z")? * scale));
+            }
+            "triangle" => {
+                let g = |a: &str| -> Result<u32, MeshError> {
+                    xml_attr(tag, a)
+                        .and_then(|v| v.parse::<u32>().ok())
+                        .ok_or_else(|| perr(path, 0, format!("triangle without index '{a}'")))
+                };
+                let t = [g("v1")? + objects_base, g("v2")? + objects_base, g("v3")? + objects_base];
+                if t.iter().any(|&i| i as usize >= m.vertices.len()) {
+                    return Err(perr(path, 0, "triangle index out of range"));
+                }
+                m.triangles.push(t);
+            }
+            _ => {}
+        }
+    }
+    Ok(m)
+}
+
+/// Encodes a mesh as binary STL (units are whatever the mesh is in; we always write mm).
+pub fn stl_bytes(mesh: &Mesh) -> Vec<u8> {
+    let mut out = Vec::with_capacity(84 + 50 * mesh.triangles.len());
+    let mut header = [0u8; 80];
+    let h = b"autoconnect binary STL, units: mm";
+    header[..h.len()].copy_from_slice(h);
+    out.extend_from_slice(&header);
+    out.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());
+    for t in 0..mesh.triangles.len() {
+        let n = mesh.normal(t);
+        for k in 0..3 {
+            out.extend_from_slice(&(n[k] as f32).to_le_bytes());
+        }
+        for p in mesh.corners(t) {
+            for k in 0..3 {
+                out.extend_from_slice(&(p[k] as f32).to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&[0, 0]);
+    }
+    out
+}
+
+/// Encodes a mesh as a 3MF package (one object, unit millimeter).
+pub fn threemf_bytes(mesh: &Mesh) -> Result<Vec<u8>, String> {
+    use std::fmt::Write as _;
+    let mut model = String::with_capacity(64 * (mesh.vertices.len() + mesh.triangles.len()) + 512);
+    model.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    model.push_str("<model unit=\"millimeter\" xml:lang=\"en-US\" xmlns=\"http://schemas.microsoft.com/3dmanufacturing/core/2015/02\">\n");
+    model.push_str(" <metadata name=\"Application\">autoconnect</metadata>\n <resources>\n  <object id=\"1\" type=\"model\">\n   <mesh>\n    <vertices>\n");
+    for p in &mesh.vertices {
+        let _ = writeln!(model, "     <vertex x=\"{}\" y=\"{}\" z=\"{}\"/>", p.x as f32, p.y as f32, p.z as f32);
+    }
+    model.push_str("    </vertices>\n    <triangles>\n");
+    for t in &mesh.triangles {
+        let _ = writeln!(model, "     <triangle v1=\"{}\" v2=\"{}\" v3=\"{}\"/>", t[0], t[1], t[2]);
+    }
+    model.push_str("    </triangles>\n   </mesh>\n  </object>\n </resources>\n <build>\n  <item objectid=\"1\"/>\n </build>\n</model>\n");
+    let content_types = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Types xmlns=\"http://schemas.openxmlformats.org/package/2006/content-types\"><Default Extension=\"rels\" ContentType=\"application/vnd.openxmlformats-package.relationships+xml\"/><Default Extension=\"model\" ContentType=\"application/vnd.ms-package.3dmanufacturing-3dmodel+xml\"/></Types>\n";
+    let rels = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Relationships xmlns=\"http://schemas.openxmlformats.org/package/2006/relationships\"><Relationship Target=\"/3D/3dmodel.model\" Id=\"rel0\" Type=\"http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel\"/></Relationships>\n";
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        let mut zw = zip::ZipWriter::new(&mut buf);
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        for (name, body) in [("[Content_Types].xml", content_types), ("_rels/.rels", rels), ("3D/3dmodel.model", model.as_str())] {
+            zw.start_file(name, opts).map_err(|e| e.to_string())?;
+            zw.write_all(body.as_bytes()).map_err(|e| e.to_string())?;
+        }
+        zw.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(buf.into_inner())
+}
+
+/// Encodes a mesh as OBJ text (1-based indices; a units comment in the header).
+pub fn obj_bytes(mesh: &Mesh, comment: &str) -> Vec<u8> {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(40 * (mesh.vertices.len() + mesh.triangles.len()));
+    let _ = writeln!(s, "# autoconnect OBJ, units: mm. {comment}");
+    for p in &mesh.vertices {
+        let _ = writeln!(s, "v {} {} {}", p.x, p.y, p.z);
+    }
+    for t in &mesh.triangles {
+        let _ = writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    s.into_bytes()
+}
+
+/// Writes a mesh by extension (.stl, .3mf, .obj) atomically; refuses to replace an existing
+/// file unless `force`.
+pub fn save(mesh: &Mesh, path: &Path, force: bool) -> Result<(), MeshError> {
+    let bytes = match lower_ext(path).as_str() {
+        "stl" => stl_bytes(mesh),
+        "3mf" => threemf_bytes(mesh).map_err(|detail| MeshError::Write { path: path.to_path_buf(), detail })?,
+        "obj" => obj_bytes(mesh, ""),
+        _ => return Err(MeshError::UnsupportedFormat { path: path.to_path_buf() }),
+    };
+    crate::fsout::write_atomic(path, &bytes, force)
+        .map_err(|e| MeshError::Write { path: path.to_path_buf(), detail: e.to_string() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::tests::unit_cube;
+
+    #[test]
+    fn stl_and_3mf_round_trip_keep_the_shape() {
+        let m = unit_cube();
+        let p = Path::new("x.stl");
+        let s = parse_stl(p, &stl_bytes(&m)).unwrap();
+        assert_eq!(s.triangles.len(), 12);
+        assert_eq!(s.vertices.len(), 8);
+        assert!((s.volume() - 1.0).abs() < 1e-6);
+        let t = parse_3mf(Path::new("x.3mf"), &threemf_bytes(&m).unwrap()).unwrap();
+        assert!((t.volume() - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_short_binary_stl_is_truncated() {
+        let mut b = stl_bytes(&unit_cube());
+        b.truncate(b.len() - 10);
+        assert!(matches!(parse_stl(Path::new("x.stl"), &b), Err(MeshError::Truncated { .. })));
+    }
+
+    #[test]
+    fn obj_accepts_quads_and_negative_indices() {
+        let src = b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4/1 -3/2 -2/3 -1/4\n";
+        let m = parse_obj(Path::new("q.obj"), src).unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
+    #[test]
+    fn off_parses_a_triangle() {
+        let m = parse_off(Path::new("t.off"), b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").unwrap();
+        assert_eq!(m.triangles.len(), 1);
+    }
+}

@@ -1,0 +1,1 @@
+//! The connect pipeline: job -> objects -> holders -> rod -> assembly -> mesh.

@@ -1,0 +1,1 @@
+//! Turns a [`crate::render::csg::Csg`] tree into a checked mesh on manifold3d.

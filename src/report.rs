@@ -1,0 +1,1 @@
+//! The machine-readable report (report.json) and its schema.

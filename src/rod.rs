@@ -1,0 +1,1 @@
+//! The rod between the two holders: radius from the bending-stress formula, end points.

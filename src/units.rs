@@ -1,0 +1,1 @@
+//! Units of length and their factors to millimetres.
