@@ -5,3 +5,53 @@ pub mod optimize;
 pub mod rbf;
 pub mod table;
 pub mod volume;
+
+use serde::{Deserialize, Serialize};
+
+/// The six mechanical holder types of the method. The OpenSCAD module of each lives in
+/// `scad/holders/<name>.scad`, its tables in `data/`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum HolderKind {
+    /// A C-shaped ring that snaps over a pipe (4 design parameters).
+    SnapPipeClamp,
+    /// A split ring closed by a cam lever (3).
+    CamPipeClamp,
+    /// A saddle tied to a pipe by a strap (1).
+    StrapPipeClamp,
+    /// A U-shaped clip that snaps over a rectangular bar (4).
+    SnapBoxClamp,
+    /// A C-clamp closed by a toggle over a board edge (3).
+    ToggleClamp,
+    /// A suction cup on a flat surface (3).
+    SuctionCup,
+}
+
+impl HolderKind {
+    /// Every holder type, in a fixed order.
+    pub const ALL: [HolderKind; 6] = [
+        HolderKind::SnapPipeClamp,
+        HolderKind::CamPipeClamp,
+        HolderKind::StrapPipeClamp,
+        HolderKind::SnapBoxClamp,
+        HolderKind::ToggleClamp,
+        HolderKind::SuctionCup,
+    ];
+
+    /// The snake_case name used in job files, data files and .scad module names.
+    pub fn name(self) -> &'static str {
+        match self {
+            HolderKind::SnapPipeClamp => "snap_pipe_clamp",
+            HolderKind::CamPipeClamp => "cam_pipe_clamp",
+            HolderKind::StrapPipeClamp => "strap_pipe_clamp",
+            HolderKind::SnapBoxClamp => "snap_box_clamp",
+            HolderKind::ToggleClamp => "toggle_clamp",
+            HolderKind::SuctionCup => "suction_cup",
+        }
+    }
+
+    /// Looks a type up by its snake_case name.
+    pub fn from_name(name: &str) -> Option<HolderKind> {
+        HolderKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}

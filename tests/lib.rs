@@ -1,0 +1,12 @@
+//! All integration tests, one binary, one module per area.
+
+mod common;
+
+mod bad_input;
+mod embedded_render;
+mod freeform;
+mod holder_library;
+mod pipeline;
+mod preview;
+mod scad_language;
+mod solids;

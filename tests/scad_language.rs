@@ -1,0 +1,1 @@
+//! Integration tests: scad_language.
