@@ -1,1 +1,309 @@
-//! Assembly .scad per candidate, written with tera templates from `templates/`.
+//! Assembly .scad per candidate, written with the tera template `templates/assembly.scad.tera`.
+//!
+//! The optimised values become top-level Customizer parameters (with their bounds from the
+//! parameter table, so sliders and optimiser bounds cannot drift apart); the rod end points are
+//! computed in OpenSCAD from the holders' anchor functions, so a hand edit of a parameter moves
+//! the rod with it. Free-form shells and printed objects are separate files beside the assembly.
+
+use crate::holders::optimize::HolderDesign;
+use crate::holders::table;
+use nalgebra::{Matrix4, Point3};
+use serde::Serialize;
+
+const TEMPLATE: &str = include_str!("../templates/assembly.scad.tera");
+
+/// Formats a number for .scad text: short, exact enough (1e-6 mm), never `-0`.
+pub fn num(x: f64) -> String {
+    let r = (x * 1e6).round() / 1e6;
+    let r = if r == 0.0 { 0.0 } else { r };
+    let s = format!("{r:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
+    if s.is_empty() || s == "-" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// A point as a .scad vector literal.
+pub fn vec3(p: &Point3<f64>) -> String {
+    format!("[{}, {}, {}]", num(p.x), num(p.y), num(p.z))
+}
+
+/// A 4x4 matrix as a .scad row-major literal.
+pub fn matrix(m: &Matrix4<f64>) -> String {
+    let rows: Vec<String> = (0..4)
+        .map(|i| format!("[{}]", (0..4).map(|j| num(m[(i, j)])).collect::<Vec<_>>().join(", ")))
+        .collect();
+    format!("[{}]", rows.join(", "))
+}
+
+/// One side of the connector as the assembly sees it.
+#[derive(Clone, Debug)]
+pub enum AssemblySide {
+    /// A mechanical holder placed by `pose` (holder frame -> world).
+    Mechanical {
+        /// The optimised design.
+        design: HolderDesign,
+        /// Holder frame to world.
+        pose: Matrix4<f64>,
+        /// Name of the object it grips.
+        object: String,
+    },
+    /// A solid in a separate .scad file beside the assembly, defining `module <module>()`.
+    Solid {
+        /// File name beside the assembly (e.g. `shell_held.scad`).
+        file: String,
+        /// Module name inside it.
+        module: String,
+        /// World point where the rod ends on it.
+        rod_end: Point3<f64>,
+        /// Name of the object.
+        object: String,
+    },
+}
+
+/// Everything the template needs for one candidate.
+#[derive(Clone, Debug)]
+pub struct AssemblySpec {
+    /// Candidate id (`c01`).
+    pub id: String,
+    /// Job name.
+    pub job: String,
+    /// Seed used.
+    pub seed: u64,
+    /// Held side (A) and base side (B).
+    pub sides: [AssemblySide; 2],
+    /// Number of rods (each from A to B; extra rods only with a solid side).
+    pub rod_ends: Vec<(RodEnd, RodEnd)>,
+    /// Rod radius used (mm).
+    pub rod_radius_mm: f64,
+    /// Rod radius required (mm).
+    pub rod_required_mm: f64,
+    /// Rod end depth into the parts (mm).
+    pub rod_embed_mm: f64,
+    /// `$fn` of round parts.
+    pub fragments: u32,
+    /// Path of the holder library relative to the assembly (`../lib`).
+    pub library: String,
+}
+
+/// Where one rod end is: on a mechanical side's anchor, or a fixed world point.
+#[derive(Clone, Debug)]
+pub enum RodEnd {
+    /// The anchor of side 0 (A) or 1 (B).
+    Anchor(usize),
+    /// A fixed world point.
+    Point(Point3<f64>),
+}
+
+#[derive(Serialize)]
+struct ParamCtx {
+    var: String,
+    value: String,
+    min: String,
+    max: String,
+    step: String,
+    doc: String,
+    unit: String,
+    note: String,
+}
+
+#[derive(Serialize)]
+struct HolderTab {
+    tab: String,
+    params: Vec<ParamCtx>,
+}
+
+#[derive(Serialize)]
+struct MechCtx {
+    prefix: String,
+    module: String,
+    pose: String,
+    args: String,
+}
+
+#[derive(Serialize)]
+struct FixedEnd {
+    var: String,
+    value: String,
+}
+
+#[derive(Serialize)]
+struct RodCtx {
+    from: String,
+    to: String,
+}
+
+/// Prefix of side `i` in variable names: `a` (held) or `b` (base).
+pub fn prefix(i: usize) -> &'static str {
+    ["a", "b"][i]
+}
+
+/// The Customizer variable of argument `name` on side `i` (e.g. `a_wall_t`).
+pub fn variable(i: usize, name: &str) -> String {
+    format!("{}_{}", prefix(i), name)
+}
+
+/// Renders the assembly text.
+pub fn assembly_scad(spec: &AssemblySpec) -> Result<String, tera::Error> {
+    let mut holders = Vec::new();
+    let mut mechanical = Vec::new();
+    let mut uses = vec![format!("{}/rod.scad", spec.library)];
+    let mut solids = Vec::new();
+    for (i, side) in spec.sides.iter().enumerate() {
+        match side {
+            AssemblySide::Mechanical { design, pose, object } => {
+                let s = table::spec(design.kind);
+                let mut params = Vec::new();
+                for (f, (name, value)) in s.fit.iter().zip(&design.fit) {
+                    params.push(ParamCtx {
+                        var: variable(i, name),
+                        value: num(*value),
+                        min: num(f.min),
+                        max: num(f.max),
+                        step: "0.1".into(),
+                        doc: format!("Fit: the object's {}", crate::holders::shape_field_str(f.from)),
+                        unit: f.unit.clone(),
+                        note: format!("fitted to {object}"),
+                    });
+                }
+                for (p, (name, value)) in s.params.iter().zip(&design.params) {
+                    params.push(ParamCtx {
+                        var: variable(i, name),
+                        value: num(*value),
+                        min: num(p.min),
+                        max: num(p.max),
+                        step: num(p.step),
+                        doc: p.doc.clone(),
+                        unit: p.unit.clone(),
+                        note: "optimised".into(),
+                    });
+                }
+                let side_name = ["A", "B"][i];
+                holders.push(HolderTab { tab: format!("Holder {side_name}: {} on {object}", design.kind.name()), params });
+                let args = design
+                    .arguments()
+                    .iter()
+                    .map(|(n, _)| format!("{n} = {}", variable(i, n)))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                uses.push(format!("{}/holders/{}.scad", spec.library, design.kind.name()));
+                mechanical.push(MechCtx { prefix: prefix(i).into(), module: design.kind.name().into(), pose: matrix(pose), args });
+            }
+            AssemblySide::Solid { file, module, .. } => {
+                uses.push(file.clone());
+                solids.push(format!("{module}();"));
+            }
+        }
+    }
+    let mut fixed_ends = Vec::new();
+    let mut rods = Vec::new();
+    for (k, (a, b)) in spec.rod_ends.iter().enumerate() {
+        let mut end = |e: &RodEnd, which: &str| -> String {
+            match e {
+                RodEnd::Anchor(i) => format!("{}_end", prefix(*i)),
+                RodEnd::Point(p) => {
+                    let var = format!("rod{}_{which}", k + 1);
+                    fixed_ends.push(FixedEnd { var: var.clone(), value: vec3(p) });
+                    var
+                }
+            }
+        };
+        let from = end(a, "from");
+        let to = end(b, "to");
+        rods.push(RodCtx { from, to });
+    }
+    uses.sort();
+    uses.dedup();
+    let held_name = side_object(&spec.sides[0]);
+    let base_name = side_object(&spec.sides[1]);
+    let mut ctx = tera::Context::new();
+    ctx.insert("id", &spec.id);
+    ctx.insert("job", &spec.job);
+    ctx.insert("seed", &spec.seed);
+    ctx.insert("held_name", held_name);
+    ctx.insert("base_name", base_name);
+    ctx.insert("holders", &holders);
+    ctx.insert("mechanical", &mechanical);
+    ctx.insert("uses", &uses);
+    ctx.insert("solids", &solids);
+    ctx.insert("fixed_ends", &fixed_ends);
+    ctx.insert("rods", &rods);
+    ctx.insert("rod_r", &num(spec.rod_radius_mm));
+    ctx.insert("rod_required", &num((spec.rod_required_mm * 100.0).ceil() / 100.0));
+    ctx.insert("rod_min", &num(crate::rod::MIN_PRINTABLE_RADIUS_MM));
+    ctx.insert("rod_max", &num((spec.rod_radius_mm * 3.0).max(20.0).ceil()));
+    ctx.insert("rod_embed", &num(spec.rod_embed_mm));
+    ctx.insert("fragments", &spec.fragments);
+    let mut tera = tera::Tera::default();
+    tera.autoescape_on(vec![]);
+    tera.add_raw_template("assembly.scad", TEMPLATE)?;
+    tera.render("assembly.scad", &ctx)
+}
+
+fn side_object(s: &AssemblySide) -> &str {
+    match s {
+        AssemblySide::Mechanical { object, .. } | AssemblySide::Solid { object, .. } => object,
+    }
+}
+
+/// The OpenSCAD parameter-set JSON (`openscad -p assembly.json -P optimised`) holding the
+/// optimised values, so a user can always go back to them.
+pub fn parameter_set_json(spec: &AssemblySpec) -> String {
+    let mut set = serde_json::Map::new();
+    for (i, side) in spec.sides.iter().enumerate() {
+        if let AssemblySide::Mechanical { design, .. } = side {
+            for (n, v) in design.arguments() {
+                set.insert(variable(i, &n), serde_json::Value::String(num(v)));
+            }
+        }
+    }
+    set.insert("rod_r".into(), serde_json::Value::String(num(spec.rod_radius_mm)));
+    set.insert("fragments".into(), serde_json::Value::String(spec.fragments.to_string()));
+    let doc = serde_json::json!({
+        "fileFormatVersion": "1",
+        "parameterSets": { "optimised": set },
+        "_units": "mm",
+    });
+    serde_json::to_string_pretty(&doc).expect("json") + "\n"
+}
+
+/// A free-form or printed solid as a .scad file: `module <name>()` with a polyhedron in
+/// OpenSCAD's winding (clockwise seen from outside).
+pub fn solid_scad(module: &str, mesh: &crate::mesh::Mesh, comment: &str) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(48 * (mesh.vertices.len() + mesh.triangles.len()) + 256);
+    let _ = writeln!(s, "// {comment}\n// Units: millimetres, world frame. Generated by autoconnect; faces clockwise seen from outside (OpenSCAD).");
+    let _ = writeln!(s, "module {module}() {{\n    polyhedron(points = [");
+    for (k, p) in mesh.vertices.iter().enumerate() {
+        let sep = if k + 1 == mesh.vertices.len() { "" } else { "," };
+        let _ = writeln!(s, "        [{}, {}, {}]{sep}", num(p.x), num(p.y), num(p.z));
+    }
+    let _ = writeln!(s, "    ], faces = [");
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        let sep = if k + 1 == mesh.triangles.len() { "" } else { "," };
+        let _ = writeln!(s, "        [{}, {}, {}]{sep}", t[0], t[2], t[1]);
+    }
+    let _ = writeln!(s, "    ], convexity = 10);\n}}");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_short_and_without_negative_zero() {
+        assert_eq!(num(2.5), "2.5");
+        assert_eq!(num(-0.0000001), "0");
+        assert_eq!(num(3.0), "3");
+        assert_eq!(num(1.0 / 3.0), "0.333333");
+    }
+
+    #[test]
+    fn matrices_print_row_major() {
+        let m = Matrix4::new_translation(&nalgebra::Vector3::new(1.0, 2.0, 3.0));
+        assert_eq!(matrix(&m), "[[1, 0, 0, 1], [0, 1, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1]]");
+    }
+}

@@ -1,1 +1,680 @@
 //! The job file (TOML): the user contract, parsed and validated.
+//!
+//! [`JobFile`] mirrors the file exactly (unknown keys are errors); [`load_job`] validates it and
+//! resolves mesh paths relative to the job file. Lengths are in the job's `units` (mesh vertices in
+//! `mesh_units`, default the job's), masses in kg, strengths in MPa. See the README for the format.
+
+use crate::units::LengthUnit;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Why a job file was rejected. Every message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The file could not be read.
+    #[error("{path}: cannot read job file: {source}")]
+    Io {
+        /// The job file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// TOML syntax error or a key/type that does not belong.
+    #[error("{path}: {detail}")]
+    Syntax {
+        /// The job file.
+        path: PathBuf,
+        /// The parser's message (with line and column).
+        detail: String,
+    },
+    /// The values are well-formed but make no sense.
+    #[error("{path}: {detail}")]
+    Invalid {
+        /// The job file.
+        path: PathBuf,
+        /// What is wrong and how to fix it.
+        detail: String,
+    },
+}
+
+fn default_units() -> LengthUnit {
+    LengthUnit::Mm
+}
+fn default_safety() -> f64 {
+    5.0
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -1.0]
+}
+
+/// The whole job file as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobFile {
+    /// Unit of every length in the file (and of meshes without `mesh_units`).
+    #[serde(default = "default_units")]
+    pub units: LengthUnit,
+    /// Safety factor s applied to every load.
+    #[serde(default = "default_safety")]
+    pub safety_factor: f64,
+    /// Direction of gravity (normalised on load).
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Rod material.
+    #[serde(default)]
+    pub material: MaterialSection,
+    /// Output options.
+    #[serde(default)]
+    pub output: OutputSection,
+    /// Rod options.
+    #[serde(default)]
+    pub rod: RodSection,
+    /// The two objects.
+    #[serde(default)]
+    pub object: Vec<ObjectSection>,
+}
+
+/// `[material]`: what the connector is printed from.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    /// Allowable bending stress of the rod material, MPa (PLA: about 25 with layer lines).
+    #[serde(default = "MaterialSection::default_sigma")]
+    pub sigma_max_mpa: f64,
+    /// Density in g/cm^3 for mass estimates (PLA 1.24).
+    #[serde(default = "MaterialSection::default_density")]
+    pub density_g_cm3: f64,
+}
+
+impl MaterialSection {
+    fn default_sigma() -> f64 {
+        25.0
+    }
+    fn default_density() -> f64 {
+        1.24
+    }
+}
+
+impl Default for MaterialSection {
+    fn default() -> Self {
+        MaterialSection { sigma_max_mpa: 25.0, density_g_cm3: 1.24 }
+    }
+}
+
+/// `[output]`: how many designs and how they are drawn.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Designs to show (n).
+    #[serde(default = "OutputSection::default_candidates")]
+    pub candidates: usize,
+    /// Designs generated before picking diverse ones (m).
+    #[serde(default = "OutputSection::default_generated")]
+    pub generated: usize,
+    /// Seed of every random choice.
+    #[serde(default = "OutputSection::default_seed")]
+    pub seed: u64,
+    /// `$fn` of round parts in the assemblies.
+    #[serde(default = "OutputSection::default_fn", rename = "fn")]
+    pub fragments: u32,
+}
+
+impl OutputSection {
+    fn default_candidates() -> usize {
+        9
+    }
+    fn default_generated() -> usize {
+        40
+    }
+    fn default_seed() -> u64 {
+        1
+    }
+    fn default_fn() -> u32 {
+        48
+    }
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection { candidates: 9, generated: 40, seed: 1, fragments: 48 }
+    }
+}
+
+/// `[rod]`: the user may ask for more rods or a thicker one.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RodSection {
+    /// Number of rods (more than one needs a free-form or printed side).
+    pub count: Option<usize>,
+    /// Minimum radius in the job's units (the formula's radius is used when larger).
+    pub min_radius: Option<f64>,
+}
+
+/// Whether an object is the one carried or the one it is attached to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// The carried object (has `mass_kg`).
+    Held,
+    /// The object the connector is fixed to.
+    Base,
+}
+
+/// A labelled standard shape of the attachment area, in the world frame (job units).
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// A round pipe or bar.
+    Cylinder {
+        /// A point on the axis.
+        point: [f64; 3],
+        /// Axis direction.
+        axis: [f64; 3],
+        /// Diameter.
+        diameter: f64,
+    },
+    /// A bar of rectangular cross-section.
+    RectPrism {
+        /// A point on the axis (centre of the cross-section).
+        point: [f64; 3],
+        /// Axis direction.
+        axis: [f64; 3],
+        /// Direction of the `width` side (perpendicular to the axis).
+        width_dir: [f64; 3],
+        /// Cross-section size along `width_dir`.
+        width: f64,
+        /// Cross-section size along `axis x width_dir`.
+        height: f64,
+    },
+    /// The edge of a board or shelf.
+    BoxEdge {
+        /// A point on the edge, mid-thickness.
+        point: [f64; 3],
+        /// Direction the edge runs.
+        edge: [f64; 3],
+        /// Direction pointing out of the board, away from it.
+        outward: [f64; 3],
+        /// The board's normal.
+        up: [f64; 3],
+        /// Board thickness.
+        thickness: f64,
+    },
+    /// A flat surface (a window, a wall).
+    Plane {
+        /// A point on the surface.
+        point: [f64; 3],
+        /// Outward normal (towards the free side).
+        normal: [f64; 3],
+    },
+}
+
+/// `holder = ...`: `"auto"`, `"free_form"` or a holder type name.
+pub type HolderChoice = String;
+
+/// `convex_hull = "auto" | true | false`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ConvexHullSetting {
+    /// `true` / `false`.
+    Bool(bool),
+    /// `"auto"`.
+    Word(String),
+}
+
+impl Default for ConvexHullSetting {
+    fn default() -> Self {
+        ConvexHullSetting::Word("auto".into())
+    }
+}
+
+/// A region the shell must never cover.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum UncoverableSpec {
+    /// Triangles whose normal is within `within_deg` of `normal` (e.g. a phone screen).
+    Normal {
+        /// Direction (world frame).
+        normal: [f64; 3],
+        /// Half-angle in degrees.
+        within_deg: f64,
+    },
+    /// Triangles whose barycentre is inside a world box (job units).
+    Box {
+        /// The box.
+        r#box: BoxSpec,
+    },
+    /// Triangle indices (0-based) of the object's mesh as loaded.
+    Triangles {
+        /// The indices.
+        triangles: Vec<usize>,
+    },
+}
+
+/// An axis-aligned box.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// Smallest corner.
+    pub min: [f64; 3],
+    /// Largest corner.
+    pub max: [f64; 3],
+}
+
+/// A plane `{point, normal}`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    /// A point on the plane.
+    pub point: [f64; 3],
+    /// Its normal.
+    pub normal: [f64; 3],
+}
+
+fn default_holder() -> String {
+    "auto".into()
+}
+fn default_shell_t() -> f64 {
+    3.0
+}
+fn default_clearance() -> f64 {
+    0.2
+}
+
+/// One `[[object]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSection {
+    /// Name used in messages and the report.
+    pub name: String,
+    /// `held` or `base`.
+    pub role: Role,
+    /// OBJ/STL/OFF/3MF path relative to the job file.
+    pub mesh: Option<PathBuf>,
+    /// Unit of the mesh's vertices (default: the job's `units`).
+    pub mesh_units: Option<LengthUnit>,
+    /// XYZ Euler angles in degrees (OpenSCAD's `rotate`), applied before `translate`.
+    #[serde(default)]
+    pub rotate_deg: [f64; 3],
+    /// Translation (job units).
+    #[serde(default)]
+    pub translate: [f64; 3],
+    /// Mass in kg (held object only).
+    pub mass_kg: Option<f64>,
+    /// World-frame centre of mass (default: the mesh's volume centroid).
+    pub center_of_mass: Option<[f64; 3]>,
+    /// Holder choice.
+    #[serde(default = "default_holder")]
+    pub holder: HolderChoice,
+    /// The labelled attachment shape.
+    pub shape: Option<ShapeSpec>,
+    /// The object is itself printed and fused to the rod instead of being held.
+    #[serde(default)]
+    pub printed: bool,
+    /// Translations the holder must leave free (world frame).
+    #[serde(default)]
+    pub free_directions: Vec<[f64; 3]>,
+    /// General twists the holder must leave free (omega first, then v).
+    #[serde(default)]
+    pub free_motions: Vec<[f64; 6]>,
+    /// Regions the shell must never cover.
+    #[serde(default)]
+    pub uncoverable: Vec<UncoverableSpec>,
+    /// Also (or only) grow on the convex hull.
+    #[serde(default)]
+    pub convex_hull: ConvexHullSetting,
+    /// Planes to split a shell along when nothing is free.
+    #[serde(default)]
+    pub split_planes: Vec<PlaneSpec>,
+    /// Shell thickness in mm.
+    #[serde(default = "default_shell_t")]
+    pub shell_thickness_mm: f64,
+    /// Gap between shell and object in mm.
+    #[serde(default = "default_clearance")]
+    pub clearance_mm: f64,
+    /// Holdability threshold (normalised), default 0.1.
+    pub holdability_threshold: Option<f64>,
+}
+
+/// A parsed, validated job with its location (mesh paths resolved).
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// Where the job came from (for messages); `None` for built-in jobs.
+    pub path: Option<PathBuf>,
+    /// The validated contents.
+    pub file: JobFile,
+}
+
+impl Job {
+    /// The name shown in messages.
+    pub fn display_name(&self) -> String {
+        self.path.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "<built-in job>".into())
+    }
+    /// The held object.
+    pub fn held(&self) -> &ObjectSection {
+        self.file.object.iter().find(|o| o.role == Role::Held).expect("validated")
+    }
+    /// The base object.
+    pub fn base(&self) -> &ObjectSection {
+        self.file.object.iter().find(|o| o.role == Role::Base).expect("validated")
+    }
+}
+
+/// Reads, parses and validates a job file.
+pub fn load_job(path: &Path) -> Result<Job, JobError> {
+    let text = std::fs::read_to_string(path).map_err(|source| JobError::Io { path: path.to_path_buf(), source })?;
+    parse_job(&text, Some(path))
+}
+
+/// Parses and validates job text; mesh paths are resolved relative to `path`'s folder.
+pub fn parse_job(text: &str, path: Option<&Path>) -> Result<Job, JobError> {
+    let shown = path.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("<built-in job>"));
+    if text.trim().is_empty() {
+        return Err(JobError::Invalid { path: shown, detail: "the job file is empty".into() });
+    }
+    let mut file: JobFile = toml::from_str(text)
+        .map_err(|e| JobError::Syntax { path: shown.clone(), detail: e.to_string().trim_end().replace('\n', " | ") })?;
+    let dir = path.and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default();
+    for o in &mut file.object {
+        if let Some(m) = &o.mesh {
+            if m.is_relative() {
+                o.mesh = Some(dir.join(m));
+            }
+        }
+    }
+    validate(&file).map_err(|detail| JobError::Invalid { path: shown.clone(), detail })?;
+    Ok(Job { path: path.map(Path::to_path_buf), file })
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn nonzero(v: &[f64; 3]) -> bool {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() > 1e-9
+}
+
+fn validate(f: &JobFile) -> Result<(), String> {
+    if !(f.safety_factor.is_finite() && f.safety_factor > 0.0) {
+        return Err(format!("safety_factor must be a positive number, got {}", f.safety_factor));
+    }
+    if !finite(&f.gravity) || !nonzero(&f.gravity) {
+        return Err(format!("gravity must be a non-zero finite vector, got {:?}", f.gravity));
+    }
+    if !(f.material.sigma_max_mpa.is_finite() && f.material.sigma_max_mpa > 0.0) {
+        return Err(format!("material.sigma_max_mpa must be positive, got {}", f.material.sigma_max_mpa));
+    }
+    if !(f.material.density_g_cm3.is_finite() && f.material.density_g_cm3 > 0.0) {
+        return Err(format!("material.density_g_cm3 must be positive, got {}", f.material.density_g_cm3));
+    }
+    if f.output.candidates == 0 {
+        return Err("output.candidates must be at least 1".into());
+    }
+    if f.output.generated < f.output.candidates {
+        return Err(format!(
+            "output.generated ({}) must be at least output.candidates ({})",
+            f.output.generated, f.output.candidates
+        ));
+    }
+    if f.output.fragments < 3 {
+        return Err("output.fn must be at least 3".into());
+    }
+    if let Some(c) = f.rod.count {
+        if c == 0 {
+            return Err("rod.count must be at least 1".into());
+        }
+    }
+    if let Some(r) = f.rod.min_radius {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(format!("rod.min_radius must be a non-negative number, got {r}"));
+        }
+    }
+    let held = f.object.iter().filter(|o| o.role == Role::Held).count();
+    let base = f.object.iter().filter(|o| o.role == Role::Base).count();
+    if f.object.len() != 2 || held != 1 || base != 1 {
+        return Err(format!(
+            "a job needs exactly two [[object]] tables, one with role = \"held\" and one with role = \"base\" (found {} objects: {held} held, {base} base)",
+            f.object.len()
+        ));
+    }
+    let printed = f.object.iter().filter(|o| o.printed).count();
+    if printed > 1 {
+        return Err("at most one object may be printed = true (the connector needs something to hold)".into());
+    }
+    let mut names = std::collections::HashSet::new();
+    for o in &f.object {
+        if !names.insert(o.name.as_str()) {
+            return Err(format!("two objects are named '{}'", o.name));
+        }
+        validate_object(o).map_err(|e| format!("object '{}': {e}", o.name))?;
+    }
+    Ok(())
+}
+
+fn validate_object(o: &ObjectSection) -> Result<(), String> {
+    if o.name.trim().is_empty() {
+        return Err("name must not be empty".into());
+    }
+    if !finite(&o.rotate_deg) || !finite(&o.translate) {
+        return Err("rotate_deg and translate must be finite numbers".into());
+    }
+    match (o.role, o.mass_kg) {
+        (Role::Held, None) => return Err("the held object needs mass_kg".into()),
+        (Role::Held, Some(m)) if !(m.is_finite() && m > 0.0) => {
+            return Err(format!("mass_kg must be a positive number of kilograms, got {m}"))
+        }
+        (Role::Base, Some(_)) => return Err("mass_kg belongs to the held object only".into()),
+        _ => {}
+    }
+    if let Some(c) = o.center_of_mass {
+        if !finite(&c) {
+            return Err("center_of_mass must be finite".into());
+        }
+    }
+    if o.mesh.is_none() && o.shape.is_none() {
+        return Err("needs a mesh, a shape, or both".into());
+    }
+    if let Some(s) = &o.shape {
+        validate_shape(s)?;
+    }
+    match o.holder.as_str() {
+        "auto" => {}
+        "free_form" => {
+            if o.mesh.is_none() {
+                return Err("holder = \"free_form\" needs a mesh to grow the shell on".into());
+            }
+        }
+        name => {
+            let kind = crate::holders::HolderKind::from_name(name).ok_or_else(|| {
+                format!(
+                    "unknown holder '{name}'; use \"auto\", \"free_form\" or one of {}",
+                    crate::holders::HolderKind::ALL.map(|k| k.name()).join(", ")
+                )
+            })?;
+            if o.shape.is_none() {
+                return Err(format!("holder = \"{name}\" needs a labelled shape"));
+            }
+            let shape_type = shape_type_name(o.shape.as_ref().unwrap());
+            if !crate::holders::applies_to(kind, shape_type) {
+                return Err(format!("holder '{name}' does not fit a {shape_type}"));
+            }
+            let _ = kind;
+        }
+    }
+    if o.printed && o.mesh.is_none() {
+        return Err("printed = true needs a mesh (the object itself is printed)".into());
+    }
+    for d in &o.free_directions {
+        if !finite(d) || !nonzero(d) {
+            return Err(format!("free direction {d:?} must be a non-zero finite vector"));
+        }
+    }
+    for m in &o.free_motions {
+        if !finite(m) || m.iter().map(|x| x * x).sum::<f64>().sqrt() < 1e-9 {
+            return Err(format!("free motion {m:?} must be a non-zero finite twist"));
+        }
+    }
+    if let ConvexHullSetting::Word(w) = &o.convex_hull {
+        if w != "auto" {
+            return Err(format!("convex_hull must be \"auto\", true or false, got \"{w}\""));
+        }
+    }
+    for p in &o.split_planes {
+        if !finite(&p.point) || !finite(&p.normal) || !nonzero(&p.normal) {
+            return Err("split plane needs a finite point and a non-zero normal".into());
+        }
+    }
+    if !(o.shell_thickness_mm.is_finite() && o.shell_thickness_mm >= 0.8) {
+        return Err(format!("shell_thickness_mm must be at least 0.8 (two 0.4 mm perimeters), got {}", o.shell_thickness_mm));
+    }
+    if !(o.clearance_mm.is_finite() && o.clearance_mm >= 0.0) {
+        return Err(format!("clearance_mm must be non-negative, got {}", o.clearance_mm));
+    }
+    if let Some(t) = o.holdability_threshold {
+        if !(t.is_finite() && t > 0.0 && t <= 1.0) {
+            return Err(format!("holdability_threshold must be in (0, 1], got {t}"));
+        }
+    }
+    for u in &o.uncoverable {
+        match u {
+            UncoverableSpec::Normal { normal, within_deg } => {
+                if !finite(normal) || !nonzero(normal) || !within_deg.is_finite() {
+                    return Err("uncoverable normal needs a non-zero normal and a finite within_deg".into());
+                }
+            }
+            UncoverableSpec::Box { r#box } => {
+                if !finite(&r#box.min) || !finite(&r#box.max) || (0..3).any(|k| r#box.min[k] > r#box.max[k]) {
+                    return Err("uncoverable box needs finite min <= max".into());
+                }
+            }
+            UncoverableSpec::Triangles { .. } => {}
+        }
+    }
+    Ok(())
+}
+
+/// The shape's `type` name as written in job files.
+pub fn shape_type_name(s: &ShapeSpec) -> &'static str {
+    match s {
+        ShapeSpec::Cylinder { .. } => "cylinder",
+        ShapeSpec::RectPrism { .. } => "rect_prism",
+        ShapeSpec::BoxEdge { .. } => "box_edge",
+        ShapeSpec::Plane { .. } => "plane",
+    }
+}
+
+fn validate_shape(s: &ShapeSpec) -> Result<(), String> {
+    let dir = |name: &str, v: &[f64; 3]| -> Result<(), String> {
+        if !finite(v) || !nonzero(v) {
+            Err(format!("shape {name} {v:?} is degenerate: give a non-zero direction"))
+        } else {
+            Ok(())
+        }
+    };
+    let pos = |name: &str, x: f64| -> Result<(), String> {
+        if x.is_finite() && x > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("shape {name} must be a positive length, got {x}"))
+        }
+    };
+    let point = |p: &[f64; 3]| if finite(p) { Ok(()) } else { Err("shape point must be finite".to_string()) };
+    match s {
+        ShapeSpec::Cylinder { point: p, axis, diameter } => {
+            point(p)?;
+            dir("axis", axis)?;
+            pos("diameter", *diameter)
+        }
+        ShapeSpec::RectPrism { point: p, axis, width_dir, width, height } => {
+            point(p)?;
+            dir("axis", axis)?;
+            dir("width_dir", width_dir)?;
+            if parallel(axis, width_dir) {
+                return Err("shape width_dir must not be parallel to axis".into());
+            }
+            pos("width", *width)?;
+            pos("height", *height)
+        }
+        ShapeSpec::BoxEdge { point: p, edge, outward, up, thickness } => {
+            point(p)?;
+            dir("edge", edge)?;
+            dir("outward", outward)?;
+            dir("up", up)?;
+            if parallel(edge, outward) || parallel(edge, up) || parallel(outward, up) {
+                return Err("shape edge, outward and up must be three different directions".into());
+            }
+            pos("thickness", *thickness)
+        }
+        ShapeSpec::Plane { point: p, normal } => {
+            point(p)?;
+            dir("normal", normal)
+        }
+    }
+}
+
+fn parallel(a: &[f64; 3], b: &[f64; 3]) -> bool {
+    let a = nalgebra::Vector3::from(*a).normalize();
+    let b = nalgebra::Vector3::from(*b).normalize();
+    a.cross(&b).norm() < 1e-6
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+units = "mm"
+safety_factor = 5.0
+[[object]]
+name = "can"
+role = "held"
+mass_kg = 0.3
+shape = { type = "cylinder", point = [0, 60, 0], axis = [0, 0, 1], diameter = 66 }
+[[object]]
+name = "leg"
+role = "base"
+shape = { type = "cylinder", point = [0, 0, 0], axis = [0, 0, 1], diameter = 40 }
+"#;
+
+    fn err(text: &str) -> String {
+        parse_job(text, Some(Path::new("j.toml"))).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_good_job_parses_with_defaults() {
+        let j = parse_job(GOOD, None).unwrap();
+        assert_eq!(j.file.output.candidates, 9);
+        assert_eq!(j.held().name, "can");
+        assert_eq!(j.file.material.sigma_max_mpa, 25.0);
+    }
+
+    #[test]
+    fn an_unknown_key_is_named() {
+        let e = err(&GOOD.replace("safety_factor", "safety_factr"));
+        assert!(e.contains("j.toml") && e.contains("safety_factr"), "{e}");
+    }
+
+    #[test]
+    fn two_held_objects_are_refused() {
+        let e = err(&GOOD.replace("role = \"base\"", "role = \"held\"\nmass_kg = 1.0"));
+        assert!(e.contains("one with role = \"held\""), "{e}");
+    }
+
+    #[test]
+    fn zero_and_negative_masses_are_refused() {
+        for m in ["0.0", "-1.0", "nan"] {
+            let e = err(&GOOD.replace("mass_kg = 0.3", &format!("mass_kg = {m}")));
+            assert!(e.contains("mass_kg must be a positive"), "{m}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_degenerate_axis_is_refused() {
+        let e = err(&GOOD.replace("axis = [0, 0, 1], diameter = 66", "axis = [0, 0, 0], diameter = 66"));
+        assert!(e.contains("degenerate") && e.contains("can"), "{e}");
+    }
+
+    #[test]
+    fn an_empty_job_is_refused() {
+        assert!(err("  \n").contains("empty"));
+    }
+}

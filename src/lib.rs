@@ -27,3 +27,7 @@ pub mod report;
 pub mod rod;
 pub mod scene;
 pub mod units;
+pub mod pictures;
+pub mod progress;
+pub mod bench;
+pub mod commands;

@@ -1,4 +1,129 @@
-//! The `autoconnect` command line (thin: parsing only; the work is in the library).
-fn main() {
-    println!("autoconnect");
+//! The `autoconnect` command line. Thin: clap parses the flags, [`autoconnect::commands`]
+//! validates them and does the work. Exit codes: 0 success, 1 bad input or failed run (the
+//! message on stderr names the file and the problem), 2 command-line usage error, 3 `check`
+//! found the mesh not printable.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "autoconnect", version, about = "Designs 3D-printable connectors between two objects (units: mm, kg, N, MPa)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Design connectors for a job file: report.json, one folder per candidate, meshes, previews.
+    Connect {
+        /// The job file (TOML).
+        job: PathBuf,
+        /// Output folder (refused if it exists, unless --force).
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace an existing output folder.
+        #[arg(long)]
+        force: bool,
+        /// Engine for the print-ready meshes: embedded, openscad or none.
+        #[arg(long, default_value = "embedded")]
+        engine: String,
+        /// Skip pictures, gallery and index.html.
+        #[arg(long)]
+        no_previews: bool,
+        /// Print the report as JSON on stdout.
+        #[arg(long)]
+        json: bool,
+        /// No progress on stderr.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Render a .scad file to a validated STL or 3MF.
+    Render {
+        /// The .scad file.
+        file: PathBuf,
+        /// Output mesh (.stl or .3mf).
+        #[arg(long)]
+        out: PathBuf,
+        /// embedded (default) or openscad.
+        #[arg(long, default_value = "embedded")]
+        engine: String,
+        /// Override a top-level variable, like OpenSCAD's -D (repeatable).
+        #[arg(short = 'D', value_name = "NAME=VALUE")]
+        define: Vec<String>,
+        /// Replace an existing output file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Validate a mesh (watertight, oriented, volume > 0) and print its numbers.
+    Check {
+        /// OBJ, STL, OFF or 3MF.
+        mesh: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a built-in example (no files needed) and write a print-ready connector.
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "autoconnect-demo")]
+        out: PathBuf,
+        /// Replace an existing output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Draw the job's objects as placed, before any computation.
+    Preview {
+        /// The job file.
+        job: PathBuf,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace an existing file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Write the chosen candidate's print-ready mesh (and a slicer estimate when available).
+    Pick {
+        /// A `connect` output folder.
+        dir: PathBuf,
+        /// Candidate id (e.g. c01).
+        id: String,
+        /// Output mesh (.stl or .3mf).
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace an existing file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Measure the pipeline's stages on the built-in and reference inputs.
+    Bench {
+        /// Fewer repetitions.
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    use autoconnect::commands as c;
+    let result = match cli.command {
+        Command::Connect { job, out, force, engine, no_previews, json, quiet } => {
+            c::connect(&job, &out, force, &engine, !no_previews, json, !quiet)
+        }
+        Command::Render { file, out, engine, define, force } => c::render(&file, &out, &engine, &define, force),
+        Command::Check { mesh, json } => c::check(&mesh, json),
+        Command::Demo { out, force } => c::demo(&out, force),
+        Command::Preview { job, out, force } => c::preview(&job, &out, force),
+        Command::Pick { dir, id, out, force } => c::pick(&dir, &id, &out, force),
+        Command::Bench { quick } => c::bench(quick),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -1,1 +1,826 @@
-//! The connect pipeline: job -> objects -> holders -> rod -> assembly -> mesh.
+//! The connect pipeline: job -> scene -> holders -> rod -> assembly -> mesh -> report.
+//!
+//! [`connect`] runs every stage, stages all output in a temporary folder beside the target and
+//! renames it into place only when everything succeeded, so a failure never leaves a
+//! half-written result (and an existing folder is replaced only with `force`).
+
+use crate::assembly::{self, AssemblySide, AssemblySpec, RodEnd};
+use crate::freeform::{self, FreeFormOptions, ShellCandidate};
+use crate::holders::optimize::{self, HolderDesign, Load, OptimizeError};
+use crate::holders::{table, HolderKind};
+use crate::job::{ConvexHullSetting, Job, Role, UncoverableSpec};
+use crate::mesh::{check, io, Mesh};
+use crate::render::{self, Engine};
+use crate::report::{self, CandidateEntry, ObjectEntry, Report};
+use crate::rod::{self, Rod};
+use crate::scene::{self, perpendicular_pair, PlacedObject, Scene, Shape};
+use nalgebra::{Matrix4, Point3, Vector3};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why `connect` failed. Each message names the job or file and the problem.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// The scene could not be built (bad mesh, intersecting objects).
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
+    /// No holder type can carry the load on one side.
+    #[error("{job}: object '{object}': no holder can carry the load:\n  {reasons}")]
+    NoHolder {
+        /// Job name.
+        job: String,
+        /// Object name.
+        object: String,
+        /// One line per holder type tried.
+        reasons: String,
+    },
+    /// Free-form shell design failed.
+    #[error("{job}: object '{object}': {source}")]
+    FreeForm {
+        /// Job name.
+        job: String,
+        /// Object name.
+        object: String,
+        /// Cause.
+        source: freeform::FreeFormError,
+    },
+    /// Thickening a shell failed.
+    #[error("{job}: object '{object}': cannot thicken the shell: {detail}")]
+    Solid {
+        /// Job name.
+        job: String,
+        /// Object name.
+        object: String,
+        /// Cause.
+        detail: String,
+    },
+    /// The output folder exists.
+    #[error("{0}: output folder already exists; pass --force to replace it")]
+    OutputExists(PathBuf),
+    /// Writing output failed.
+    #[error("{path}: cannot write output: {detail}")]
+    Output {
+        /// File or folder.
+        path: PathBuf,
+        /// Cause.
+        detail: String,
+    },
+    /// Rendering a candidate failed.
+    #[error("{path}: render failed: {detail}")]
+    Render {
+        /// Assembly file.
+        path: PathBuf,
+        /// Cause.
+        detail: String,
+    },
+    /// The job combines sides in a way not supported.
+    #[error("{job}: {detail}")]
+    Unsupported {
+        /// Job name.
+        job: String,
+        /// What and why.
+        detail: String,
+    },
+}
+
+/// How `connect` runs.
+#[derive(Clone, Debug)]
+pub struct ConnectOptions {
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// Replace an existing output folder.
+    pub force: bool,
+    /// Engine for the final meshes; `None` writes only .scad sources and the report.
+    pub engine: Option<Engine>,
+    /// Write preview pictures, the gallery and index.html.
+    pub previews: bool,
+    /// Show progress on stderr.
+    pub progress: bool,
+}
+
+/// What `connect` produced.
+#[derive(Clone, Debug)]
+pub struct ConnectOutcome {
+    /// The report as written.
+    pub report: Report,
+    /// The output folder.
+    pub out_dir: PathBuf,
+}
+
+/// One side's design option.
+#[derive(Clone, Debug)]
+enum SideOption {
+    Mechanical { design: HolderDesign, pose: Matrix4<f64> },
+    Shell { shell: Box<ShellCandidate>, solid: Mesh },
+    Printed { mesh: Mesh },
+}
+
+impl SideOption {
+    fn volume(&self) -> f64 {
+        match self {
+            SideOption::Mechanical { design, .. } => design.volume_mm3,
+            SideOption::Shell { solid, .. } => solid.volume(),
+            SideOption::Printed { mesh } => mesh.volume(),
+        }
+    }
+}
+
+/// The holder frame (holder local -> world) and the fit dimensions by shape field, for a holder
+/// of `kind` on `shape`, turned so its anchor faces `toward`.
+pub fn holder_frame(kind: HolderKind, shape: &Shape, toward: &Point3<f64>) -> (Matrix4<f64>, Vec<(&'static str, f64)>) {
+    let frame = |x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>, o: Point3<f64>| {
+        let mut m = Matrix4::identity();
+        for k in 0..3 {
+            m[(k, 0)] = x[k];
+            m[(k, 1)] = y[k];
+            m[(k, 2)] = z[k];
+            m[(k, 3)] = o[k];
+        }
+        m
+    };
+    let perp = |axis: &Vector3<f64>, o: &Point3<f64>| -> Vector3<f64> {
+        let d = toward - o;
+        let p = d - axis * d.dot(axis);
+        if p.norm() > 1e-6 {
+            p.normalize()
+        } else {
+            perpendicular_pair(axis).0
+        }
+    };
+    match shape {
+        Shape::Cylinder { point, axis, diameter } => {
+            let o = point + axis * (toward - point).dot(axis);
+            let x = perp(axis, &o);
+            (frame(x, axis.cross(&x), *axis, o), vec![("diameter", *diameter)])
+        }
+        Shape::RectPrism { point, axis, width_dir, width, height } => {
+            let o = point + axis * (toward - point).dot(axis);
+            let hdir = axis.cross(width_dir);
+            let want = perp(axis, &o);
+            // Candidate "out" directions and the half extent along them / across them.
+            let options = [
+                (hdir, *height, *width),
+                (-hdir, *height, *width),
+                (*width_dir, *width, *height),
+                (-width_dir, *width, *height),
+            ];
+            let (out, along_out, across) = options
+                .into_iter()
+                .max_by(|a, b| a.0.dot(&want).total_cmp(&b.0.dot(&want)))
+                .expect("four options");
+            match kind {
+                HolderKind::ToggleClamp => {
+                    // Board frame: x = bar axis (edge), y = out, z = x cross y; the edge face at y = 0.
+                    let z = axis.cross(&out);
+                    let oo = o + out * (along_out / 2.0);
+                    (frame(*axis, out, z, oo), vec![("thickness", across)])
+                }
+                _ => {
+                    // Bar frame: z = axis, y = out, x = y cross z; box_w along x, box_h along y.
+                    let x = out.cross(axis);
+                    (frame(x, out, *axis, o), vec![("width", across), ("height", along_out)])
+                }
+            }
+        }
+        Shape::BoxEdge { point, edge, outward, up, thickness } => {
+            let o = point + edge * (toward - point).dot(edge);
+            (frame(*edge, *outward, *up, o), vec![("thickness", *thickness)])
+        }
+        Shape::Plane { point, normal } => {
+            let o = toward - normal * (toward - point).dot(normal);
+            let (u, v) = perpendicular_pair(normal);
+            (frame(u, v, *normal, o), vec![])
+        }
+    }
+}
+
+/// The lever arm (mm) of the held weight about the holder's rotation axis: the pipe/bar axis
+/// (local z) for pipe and box clamps, the board edge (local x) for the toggle clamp, and the
+/// peeling axes in the surface (perpendicular to local z) for the suction cup.
+pub fn lever_arm_mm(kind: HolderKind, pose: &Matrix4<f64>, com: &Point3<f64>, gravity: &Vector3<f64>) -> f64 {
+    let o = Point3::new(pose[(0, 3)], pose[(1, 3)], pose[(2, 3)]);
+    let col = |j: usize| Vector3::new(pose[(0, j)], pose[(1, j)], pose[(2, j)]);
+    let moment = (com - o).cross(gravity); // per unit weight, mm
+    match kind {
+        HolderKind::SnapPipeClamp | HolderKind::CamPipeClamp | HolderKind::StrapPipeClamp | HolderKind::SnapBoxClamp => {
+            moment.dot(&col(2)).abs()
+        }
+        HolderKind::ToggleClamp => moment.dot(&col(0)).abs(),
+        HolderKind::SuctionCup => {
+            let n = col(2);
+            (moment - n * moment.dot(&n)).norm()
+        }
+    }
+}
+
+/// Holder kinds to try for an object: the one named, or every kind that fits its shape.
+fn kinds_for(o: &PlacedObject) -> Vec<HolderKind> {
+    let Some(shape) = &o.shape else { return vec![] };
+    match HolderKind::from_name(&o.section.holder) {
+        Some(k) => vec![k],
+        None => HolderKind::ALL.into_iter().filter(|&k| crate::holders::applies_to(k, shape.type_name())).collect(),
+    }
+}
+
+/// Optimises every applicable mechanical holder for `o`, whose anchor must face `toward`.
+fn mechanical_options(
+    job: &Job,
+    scene: &Scene,
+    o: &PlacedObject,
+    toward: &Point3<f64>,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<SideOption>, PipelineError> {
+    let shape = o.shape.as_ref().expect("structured");
+    let mut out = Vec::new();
+    let mut reasons = Vec::new();
+    let results: Vec<(HolderKind, Result<(HolderDesign, Matrix4<f64>), OptimizeError>)> = {
+        use rayon::prelude::*;
+        kinds_for(o)
+            .into_par_iter()
+            .map(|kind| {
+                let (pose, dims) = holder_frame(kind, shape, toward);
+                let spec = table::spec(kind);
+                let fit: Vec<f64> = spec
+                    .fit
+                    .iter()
+                    .map(|f| dims.iter().find(|(n, _)| *n == crate::holders::shape_field_str(f.from)).map(|d| d.1).unwrap_or(f64::NAN))
+                    .collect();
+                let lever = lever_arm_mm(kind, &pose, &scene.held.center_of_mass, &scene.gravity);
+                let load = Load { mass_kg: scene.held.mass_kg, safety_factor: job.file.safety_factor, lever_mm: lever };
+                (kind, optimize::optimise(kind, &fit, &load, job.file.output.seed).map(|d| (d, pose)))
+            })
+            .collect()
+    };
+    for (kind, r) in results {
+        match r {
+            Ok((design, pose)) => {
+                for w in &design.warnings {
+                    warnings.push(format!("object '{}': {w}", o.name));
+                }
+                out.push(SideOption::Mechanical { design, pose });
+            }
+            Err(e) => reasons.push(format!("{}: {e}", kind.name())),
+        }
+    }
+    if out.is_empty() {
+        return Err(PipelineError::NoHolder { job: job.display_name(), object: o.name.clone(), reasons: reasons.join("\n  ") });
+    }
+    for r in reasons {
+        warnings.push(format!("object '{}': skipped {r}", o.name));
+    }
+    out.sort_by(|a, b| a.volume().total_cmp(&b.volume()));
+    Ok(out)
+}
+
+/// The free-form options of an object (world frame, mm).
+fn freeform_options(job: &Job, scene: &Scene, o: &PlacedObject) -> FreeFormOptions {
+    let s = job.file.units.to_mm();
+    let mesh_tris = o.mesh.as_ref().map(|m| m.triangles.len()).unwrap_or(0);
+    FreeFormOptions {
+        free_directions: o.section.free_directions.iter().map(|d| Vector3::from(*d).normalize()).collect(),
+        free_motions: o.section.free_motions.clone(),
+        uncoverable: o
+            .section
+            .uncoverable
+            .iter()
+            .map(|u| match u {
+                UncoverableSpec::Normal { normal, within_deg } => {
+                    freeform::Uncoverable::Normal { normal: Vector3::from(*normal).normalize(), within_deg: *within_deg }
+                }
+                UncoverableSpec::Box { r#box } => freeform::Uncoverable::Box {
+                    min: Point3::from(Vector3::from(r#box.min) * s),
+                    max: Point3::from(Vector3::from(r#box.max) * s),
+                },
+                UncoverableSpec::Triangles { triangles } => {
+                    freeform::Uncoverable::Triangles(triangles.iter().copied().filter(|&t| t < mesh_tris).collect())
+                }
+            })
+            .collect(),
+        convex_hull: match &o.section.convex_hull {
+            ConvexHullSetting::Bool(true) => freeform::HullMode::Always,
+            ConvexHullSetting::Bool(false) => freeform::HullMode::Never,
+            ConvexHullSetting::Word(_) => freeform::HullMode::Auto,
+        },
+        gravity: scene.gravity,
+        threshold: o.section.holdability_threshold.unwrap_or(0.1),
+        generated: job.file.output.generated,
+        candidates: job.file.output.candidates,
+        seed: job.file.output.seed,
+    }
+}
+
+/// Grows and thickens the free-form shells of `o`.
+fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject) -> Result<Vec<SideOption>, PipelineError> {
+    let mesh = o.mesh.as_ref().expect("free-form objects have meshes");
+    let opts = freeform_options(job, scene, o);
+    let shells = freeform::design_shells(mesh, &opts)
+        .map_err(|source| PipelineError::FreeForm { job: job.display_name(), object: o.name.clone(), source })?;
+    let sopts = freeform::thicken::ShellSolidOptions {
+        thickness_mm: o.section.shell_thickness_mm,
+        clearance_mm: o.section.clearance_mm,
+        ..Default::default()
+    };
+    use rayon::prelude::*;
+    let solids: Vec<Result<Mesh, String>> = shells
+        .par_iter()
+        .map(|s| freeform::thicken::solidify(&s.target_mesh, &s.triangles, &sopts).map_err(|e| e.to_string()))
+        .collect();
+    let mut out = Vec::new();
+    for (shell, solid) in shells.into_iter().zip(solids) {
+        let solid = solid.map_err(|detail| PipelineError::Solid { job: job.display_name(), object: o.name.clone(), detail })?;
+        out.push(SideOption::Shell { shell: Box::new(shell), solid });
+    }
+    Ok(out)
+}
+
+/// Design options of one side, given where the other side is.
+fn side_options(
+    job: &Job,
+    scene: &Scene,
+    o: &PlacedObject,
+    toward: &Point3<f64>,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<SideOption>, PipelineError> {
+    if o.section.printed {
+        return Ok(vec![SideOption::Printed { mesh: o.mesh.clone().expect("printed objects have meshes") }]);
+    }
+    if o.is_free_form() {
+        return shell_options(job, scene, o);
+    }
+    mechanical_options(job, scene, o, toward, warnings)
+}
+
+/// Chooses up to `n` (held, base) pairs: every mechanical combination by total volume, shells
+/// paired with mechanical options in turn, printed objects with several rod attachments.
+fn combine(held: &[SideOption], base: &[SideOption], n: usize) -> Vec<(usize, usize, usize)> {
+    let is_multi = |s: &[SideOption]| s.iter().any(|o| matches!(o, SideOption::Shell { .. }));
+    let mut out = Vec::new();
+    if is_multi(held) || is_multi(base) {
+        let k = held.len().max(base.len());
+        for i in 0..k.min(n) {
+            out.push((i % held.len(), i % base.len(), 0));
+        }
+    } else {
+        let mut pairs: Vec<(usize, usize)> = (0..held.len()).flat_map(|a| (0..base.len()).map(move |b| (a, b))).collect();
+        pairs.sort_by(|x, y| (held[x.0].volume() + base[x.1].volume()).total_cmp(&(held[y.0].volume() + base[y.1].volume())));
+        let printed = held.iter().chain(base).any(|o| matches!(o, SideOption::Printed { .. }));
+        // With a printed side, repeat pairs with further rod attachment variants.
+        let variants = if printed { n.div_ceil(pairs.len().max(1)) } else { 1 };
+        for v in 0..variants {
+            for &(a, b) in &pairs {
+                if out.len() < n {
+                    out.push((a, b, v));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The anchor of a mechanical holder in world coordinates, evaluated from the .scad library
+/// (the source of truth) by the embedded evaluator.
+fn anchor_world(lib: &Path, design: &HolderDesign, pose: &Matrix4<f64>) -> Result<(Point3<f64>, Vector3<f64>), String> {
+    let file = lib.join("holders").join(format!("{}.scad", design.kind.name()));
+    let args = design.arguments().iter().map(|(n, v)| format!("{n} = {}", assembly::num(*v))).collect::<Vec<_>>().join(", ");
+    let expr = format!("{}_anchor({args})", design.kind.name());
+    let v = render::lang::eval_expression(&file, &expr).map_err(|e| e.to_string())?;
+    let (p, d) = match &v {
+        render::lang::Value::Vector(items) if items.len() == 2 => (items[0].as_vec3(), items[1].as_vec3()),
+        _ => (None, None),
+    };
+    let (Some(p), Some(d)) = (p, d) else {
+        return Err(format!("{expr} returned {} instead of [pos, dir]", v.to_echo_string()));
+    };
+    let p = pose.transform_point(&Point3::from(p));
+    let d = pose.transform_vector(&Vector3::from(d)).normalize();
+    Ok((p, d))
+}
+
+/// True when the open segment a-b passes through the mesh (ignoring `end_gap` mm at each end).
+fn segment_hits_mesh(m: &Mesh, a: &Point3<f64>, b: &Point3<f64>, end_gap: f64) -> bool {
+    let d = b - a;
+    let len = d.norm();
+    if len <= 2.0 * end_gap {
+        return false;
+    }
+    let dir = d / len;
+    let (t0, t1) = (end_gap, len - end_gap);
+    for t in 0..m.triangles.len() {
+        let [p0, p1, p2] = m.corners(t);
+        let e1 = p1 - p0;
+        let e2 = p2 - p0;
+        let h = dir.cross(&e2);
+        let det = e1.dot(&h);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let f = 1.0 / det;
+        let s = a - p0;
+        let u = f * s.dot(&h);
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let q = s.cross(&e1);
+        let v = f * dir.dot(&q);
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        let tt = f * e2.dot(&q);
+        if tt > t0 && tt < t1 {
+            return true;
+        }
+    }
+    false
+}
+
+/// Attachment points on a solid for a rod towards `other`: the shortest rods whose segment
+/// stays clear of the objects, at least `spacing` apart, best first.
+fn solid_attachments(solid: &Mesh, other: &Point3<f64>, obstacles: &[&Mesh], spacing: f64, count: usize) -> Vec<Point3<f64>> {
+    let mut cands: Vec<(f64, Point3<f64>)> = solid.vertices.iter().map(|p| ((p - other).norm(), *p)).collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut chosen: Vec<Point3<f64>> = Vec::new();
+    for (_, p) in cands.iter().take(4000) {
+        if chosen.len() >= count {
+            break;
+        }
+        if chosen.iter().any(|c| (c - p).norm() < spacing) {
+            continue;
+        }
+        if obstacles.iter().any(|m| segment_hits_mesh(m, p, other, 1.0)) {
+            continue;
+        }
+        chosen.push(*p);
+    }
+    if chosen.is_empty() {
+        chosen.push(cands[0].1);
+    }
+    chosen
+}
+
+/// Runs the whole pipeline for `job` and writes the result folder.
+pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, PipelineError> {
+    let out = &opts.out_dir;
+    if out.exists() && !opts.force {
+        return Err(PipelineError::OutputExists(out.clone()));
+    }
+    let progress = crate::progress::Progress::new(opts.progress);
+    let mut timings = serde_json::Map::new();
+    let mut warnings = Vec::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str, timings: &mut serde_json::Map<String, serde_json::Value>| {
+        let ms = clock.elapsed().as_secs_f64() * 1000.0;
+        timings.insert(name.into(), json!((ms * 10.0).round() / 10.0));
+        clock = Instant::now();
+    };
+
+    progress.stage("placing objects");
+    let scene = scene::build_scene(job)?;
+    lap("scene", &mut timings);
+
+    // Each side's anchor faces the other side's reference point.
+    progress.stage("designing holders");
+    let held_toward = scene.base.reference_point();
+    let base_toward = scene.held.reference_point();
+    let held_opts = side_options(job, &scene, &scene.held, &held_toward, &mut warnings)?;
+    let base_opts = side_options(job, &scene, &scene.base, &base_toward, &mut warnings)?;
+    lap("holders", &mut timings);
+
+    let n = job.file.output.candidates;
+    let picks = combine(&held_opts, &base_opts, n);
+    if picks.len() < n {
+        warnings.push(format!(
+            "{} candidate(s) asked, {} distinct design(s) exist for this pair of objects",
+            n,
+            picks.len()
+        ));
+    }
+
+    // Stage everything in a sibling temp folder; rename at the end.
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| PipelineError::Output { path: parent.clone(), detail: e.to_string() })?;
+    let stage_dir = tempfile::Builder::new()
+        .prefix(".autoconnect-")
+        .tempdir_in(&parent)
+        .map_err(|e| PipelineError::Output { path: parent.clone(), detail: e.to_string() })?;
+    let root = stage_dir.path().to_path_buf();
+    let lib = root.join("lib");
+    write_library(&lib)?;
+
+    progress.stage("writing assemblies");
+    let rod_count = job.file.rod.count.unwrap_or(1);
+    let min_r = job.file.rod.min_radius.map(|r| r * job.file.units.to_mm()).unwrap_or(0.0);
+    let obstacles: Vec<Mesh> = [&scene.held, &scene.base].iter().map(|o| o.solid_mesh(400.0)).collect();
+    let obstacle_refs: Vec<&Mesh> = obstacles.iter().collect();
+    let mut built = Vec::new();
+    for (ci, &(a, b, variant)) in picks.iter().enumerate() {
+        let id = format!("c{:02}", ci + 1);
+        let dir = root.join(&id);
+        std::fs::create_dir_all(&dir).map_err(|e| PipelineError::Output { path: dir.clone(), detail: e.to_string() })?;
+        let sides = [&held_opts[a], &base_opts[b]];
+        let objects = [&scene.held, &scene.base];
+        // Mechanical anchors first.
+        let mut anchors: [Option<(Point3<f64>, Vector3<f64>)>; 2] = [None, None];
+        for i in 0..2 {
+            if let SideOption::Mechanical { design, pose } = sides[i] {
+                anchors[i] = Some(anchor_world(&lib, design, pose).map_err(|detail| PipelineError::Render {
+                    path: lib.join("holders"),
+                    detail,
+                })?);
+            }
+        }
+        if rod_count > 1 && sides.iter().all(|s| matches!(s, SideOption::Mechanical { .. })) {
+            return Err(PipelineError::Unsupported {
+                job: job.display_name(),
+                detail: "rod.count > 1 needs a free-form or printed side (a mechanical holder has one anchor)".into(),
+            });
+        }
+        // Rod ends on solid sides: shortest clear rods towards the other side.
+        let rod_embed = 1.5;
+        let mut ends: Vec<[Point3<f64>; 2]> = Vec::new();
+        let mut solid_points: [Vec<Point3<f64>>; 2] = [vec![], vec![]];
+        for i in 0..2 {
+            let solid = match sides[i] {
+                SideOption::Shell { solid, .. } => solid,
+                SideOption::Printed { mesh } => mesh,
+                SideOption::Mechanical { .. } => continue,
+            };
+            let other = match anchors[1 - i] {
+                Some((p, _)) => p,
+                None => objects[1 - i].reference_point(),
+            };
+            let wanted = rod_count * (variant + 1);
+            let pts = solid_attachments(solid, &other, &obstacle_refs, 8.0, wanted);
+            let skip = (variant * rod_count).min(pts.len().saturating_sub(rod_count));
+            solid_points[i] = pts.into_iter().skip(skip).take(rod_count).collect();
+        }
+        for k in 0..rod_count {
+            let mut e = [Point3::origin(); 2];
+            for i in 0..2 {
+                e[i] = match anchors[i] {
+                    Some((p, d)) => p - d * rod_embed,
+                    None => {
+                        let pts = &solid_points[i];
+                        pts[k.min(pts.len() - 1)]
+                    }
+                };
+            }
+            ends.push(e);
+        }
+        // Rod sizing: moment of the held weight about the base end.
+        let rods: Vec<Rod> = ends
+            .iter()
+            .map(|e| {
+                // |l|: from the rod's base end to the held centre of mass (conservative: the
+                // full distance, whatever the direction of gravity).
+                let lever = (scene.held.center_of_mass - e[1]).norm();
+                let req = rod::required_radius_mm(job.file.safety_factor, lever, scene.held.mass_kg, job.file.material.sigma_max_mpa);
+                Rod::between(e[0], e[1], req, min_r)
+            })
+            .collect();
+        let rod_r = rods.iter().map(|r| r.radius_mm).fold(0.0, f64::max);
+        let rod_req = rods.iter().map(|r| r.required_radius_mm).fold(0.0, f64::max);
+        // Assembly sides.
+        let mut asides = Vec::new();
+        let mut holder_entries = Vec::new();
+        let mut files = serde_json::Map::new();
+        for i in 0..2 {
+            let who = ["held", "base"][i];
+            match sides[i] {
+                SideOption::Mechanical { design, pose } => {
+                    asides.push(AssemblySide::Mechanical { design: design.clone(), pose: *pose, object: objects[i].name.clone() });
+                    holder_entries.push(mechanical_entry(&objects[i].name, design));
+                }
+                SideOption::Shell { shell, solid } => {
+                    let module = format!("shell_{who}");
+                    let file = format!("{module}.scad");
+                    let text = assembly::solid_scad(&module, solid, &format!("Free-form shell holding '{}'", objects[i].name));
+                    write(&dir.join(&file), text.as_bytes())?;
+                    let target_file = format!("target_{who}.obj");
+                    write(&dir.join(&target_file), &io::obj_bytes(&shell.target_mesh, "free-form target mesh, world frame"))?;
+                    files.insert(format!("shell_{who}"), json!(format!("{id}/{file}")));
+                    files.insert(format!("target_mesh_{who}"), json!(format!("{id}/{target_file}")));
+                    asides.push(AssemblySide::Solid { file, module, rod_end: ends[0][i], object: objects[i].name.clone() });
+                    holder_entries.push(json!({
+                        "object": objects[i].name,
+                        "type": "free_form",
+                        "target": format!("{:?}", shell.target).to_lowercase(),
+                        "target_mesh": format!("{id}/{target_file}"),
+                        "triangles": shell.triangles,
+                        "holdability": shell.holdability,
+                        "free_motions": shell.free_motions,
+                        "seed_triangle": shell.seed_triangle,
+                        "weights": shell.weights,
+                        "parts": 1,
+                        "volume_mm3": solid.volume(),
+                        "thickness_mm": objects[i].section.shell_thickness_mm,
+                        "clearance_mm": objects[i].section.clearance_mm,
+                    }));
+                }
+                SideOption::Printed { mesh } => {
+                    let module = format!("printed_{who}");
+                    let file = format!("{module}.scad");
+                    let text = assembly::solid_scad(&module, mesh, &format!("Printed object '{}' fused to the rod", objects[i].name));
+                    write(&dir.join(&file), text.as_bytes())?;
+                    asides.push(AssemblySide::Solid { file, module, rod_end: ends[0][i], object: objects[i].name.clone() });
+                    holder_entries.push(json!({
+                        "object": objects[i].name,
+                        "type": "printed",
+                        "volume_mm3": mesh.volume(),
+                    }));
+                }
+            }
+        }
+        let rod_ends = ends
+            .iter()
+            .map(|e| {
+                let end = |i: usize| if anchors[i].is_some() { RodEnd::Anchor(i) } else { RodEnd::Point(e[i]) };
+                (end(0), end(1))
+            })
+            .collect();
+        let spec = AssemblySpec {
+            id: id.clone(),
+            job: job.display_name(),
+            seed: job.file.output.seed,
+            sides: [asides.remove(0), asides.remove(0)],
+            rod_ends,
+            rod_radius_mm: rod_r,
+            rod_required_mm: rod_req,
+            rod_embed_mm: rod_embed,
+            fragments: job.file.output.fragments,
+            library: "../lib".into(),
+        };
+        let scad = assembly::assembly_scad(&spec).map_err(|e| PipelineError::Output { path: dir.join("assembly.scad"), detail: format!("{e:?}") })?;
+        write(&dir.join("assembly.scad"), scad.as_bytes())?;
+        write(&dir.join("assembly.json"), assembly::parameter_set_json(&spec).as_bytes())?;
+        files.insert("assembly".into(), json!(format!("{id}/assembly.scad")));
+        files.insert("parameters".into(), json!(format!("{id}/assembly.json")));
+        let parts_volume: f64 = sides.iter().map(|s| s.volume()).sum::<f64>()
+            + rods.iter().map(|r| std::f64::consts::PI * r.radius_mm * r.radius_mm * r.length_mm).sum::<f64>();
+        let grip_margin = sides
+            .iter()
+            .filter_map(|s| match s {
+                SideOption::Mechanical { design, .. } => Some(
+                    (design.grip_force_n / design.required_force_n).min(if design.required_torque_nm > 1e-12 {
+                        design.grip_torque_nm / design.required_torque_nm
+                    } else {
+                        f64::INFINITY
+                    }),
+                ),
+                _ => None,
+            })
+            .reduce(f64::min);
+        let holdability = sides
+            .iter()
+            .filter_map(|s| match s {
+                SideOption::Shell { shell, .. } => Some(shell.holdability),
+                _ => None,
+            })
+            .reduce(f64::min);
+        built.push((
+            dir,
+            CandidateEntry {
+                id,
+                files,
+                holders: holder_entries,
+                rod: rods[0].clone(),
+                rods,
+                volume_mm3: parts_volume,
+                volume_measured: false,
+                mass_g: 0.0,
+                grip_margin,
+                holdability,
+                mesh_check: None,
+            },
+        ));
+    }
+    lap("assembly", &mut timings);
+
+    if let Some(engine) = opts.engine {
+        progress.stage("rendering print-ready meshes");
+        let results: Vec<Result<(Mesh, check::MeshReport), PipelineError>> = {
+            use rayon::prelude::*;
+            built
+                .par_iter()
+                .map(|(dir, _)| {
+                    let path = dir.join("assembly.scad");
+                    let mesh = render::render_file(&path, &[], engine)
+                        .map_err(|e| PipelineError::Render { path: path.clone(), detail: e.to_string() })?;
+                    let rep = check::inspect(&mesh);
+                    Ok((mesh, rep))
+                })
+                .collect()
+        };
+        for ((dir, entry), res) in built.iter_mut().zip(results) {
+            let (mesh, rep) = res?;
+            for (name, ext) in [("connector.stl", "stl"), ("connector.3mf", "3mf")] {
+                io::save(&mesh, &dir.join(name), true).map_err(|e| PipelineError::Output { path: dir.join(name), detail: e.to_string() })?;
+                entry.files.insert(ext.into(), json!(format!("{}/{name}", entry.id)));
+            }
+            entry.volume_mm3 = rep.volume;
+            entry.volume_measured = true;
+            entry.mesh_check = Some(json!({
+                "watertight": rep.watertight(),
+                "printable": rep.printable(),
+                "genus": rep.genus,
+                "components": rep.components,
+                "triangles": rep.triangles,
+            }));
+        }
+        lap("render", &mut timings);
+    }
+    for (_, e) in &mut built {
+        e.mass_g = e.volume_mm3 / 1000.0 * job.file.material.density_g_cm3;
+    }
+
+    let mut report = Report {
+        schema: report::SCHEMA,
+        tool: format!("autoconnect {}", env!("CARGO_PKG_VERSION")),
+        units: Default::default(),
+        job: job.display_name(),
+        seed: job.file.output.seed,
+        safety_factor: job.file.safety_factor,
+        gravity: scene.gravity.into(),
+        sigma_max_mpa: job.file.material.sigma_max_mpa,
+        timings_ms: timings,
+        warnings,
+        objects: [&scene.held, &scene.base].iter().map(|o| object_entry(o)).collect(),
+        candidates: built.iter().map(|(_, e)| e.clone()).collect(),
+    };
+
+    if opts.previews {
+        progress.stage("drawing previews");
+        let t = Instant::now();
+        crate::pictures::write_previews(&root, &scene, &report, job).map_err(|detail| PipelineError::Output { path: root.clone(), detail })?;
+        report.timings_ms.insert("preview".into(), json!((t.elapsed().as_secs_f64() * 10000.0).round() / 10.0));
+    }
+    let text = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
+    write(&root.join("report.json"), text.as_bytes())?;
+
+    // Move into place.
+    let staged = stage_dir.keep();
+    if out.exists() {
+        let trash = parent.join(format!(".autoconnect-old-{}", std::process::id()));
+        std::fs::rename(out, &trash).map_err(|e| PipelineError::Output { path: out.clone(), detail: e.to_string() })?;
+        std::fs::rename(&staged, out).map_err(|e| PipelineError::Output { path: out.clone(), detail: e.to_string() })?;
+        let _ = std::fs::remove_dir_all(&trash);
+    } else {
+        std::fs::rename(&staged, out).map_err(|e| PipelineError::Output { path: out.clone(), detail: e.to_string() })?;
+    }
+    progress.done();
+    Ok(ConnectOutcome { report, out_dir: out.clone() })
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), PipelineError> {
+    crate::fsout::write_atomic(path, bytes, true).map_err(|e| PipelineError::Output { path: path.to_path_buf(), detail: e.to_string() })
+}
+
+/// Writes the .scad holder library (holders + rod) into `dir`.
+pub fn write_library(dir: &Path) -> Result<(), PipelineError> {
+    for (rel, src) in table::library_files() {
+        write(&dir.join(rel), src.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn mechanical_entry(object: &str, d: &HolderDesign) -> serde_json::Value {
+    let params: serde_json::Map<String, serde_json::Value> = d.params.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
+    let fit: serde_json::Map<String, serde_json::Value> = d.fit.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
+    json!({
+        "object": object,
+        "type": d.kind.name(),
+        "fit": fit,
+        "params": params,
+        "volume_mm3": d.volume_mm3,
+        "grip_force_n": d.grip_force_n,
+        "required_force_n": d.required_force_n,
+        "grip_torque_nm": d.grip_torque_nm,
+        "required_torque_nm": d.required_torque_nm,
+        "clamped": d.clamped,
+        "warnings": d.warnings,
+    })
+}
+
+fn object_entry(o: &PlacedObject) -> ObjectEntry {
+    ObjectEntry {
+        name: o.name.clone(),
+        role: if o.role == Role::Held { "held".into() } else { "base".into() },
+        kind: if o.section.printed {
+            "printed".into()
+        } else if o.is_free_form() {
+            "free_form".into()
+        } else {
+            "structured".into()
+        },
+        shape: o.shape.as_ref().map(|s| s.type_name().to_string()),
+        mass_kg: (o.role == Role::Held).then_some(o.mass_kg),
+        center_of_mass: o.center_of_mass.coords.into(),
+        bbox_mm: o.mesh.as_ref().map(|m| {
+            let b = m.bbox();
+            [b.min.coords.into(), b.max.coords.into()]
+        }),
+    }
+}

@@ -1,1 +1,484 @@
 //! Objects placed in the world frame (mm): poses, meshes, standard shapes, mass properties.
+//!
+//! [`build_scene`] turns a validated [`Job`] into two [`PlacedObject`]s: meshes loaded, checked,
+//! scaled to mm and posed (rotate XYZ like OpenSCAD, then translate); shapes normalised into
+//! orthonormal frames; the centre of mass resolved. It refuses objects that intersect.
+
+use crate::job::{Job, ObjectSection, Role, ShapeSpec};
+use crate::mesh::{check, io, Mesh};
+use nalgebra::{Matrix4, Point3, Rotation3, Vector3};
+use std::path::PathBuf;
+
+/// Why a scene could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// A mesh failed to load.
+    #[error("object '{object}': {source}")]
+    Mesh {
+        /// Object name.
+        object: String,
+        /// The loader's error (names the file).
+        source: io::MeshError,
+    },
+    /// A mesh loaded but is not a closed surface.
+    #[error("object '{object}': {path}: {problem}; repair the mesh (e.g. close holes in MeshLab) or label a shape instead")]
+    BadTopology {
+        /// Object name.
+        object: String,
+        /// Mesh file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The two objects overlap.
+    #[error("{job}: objects '{a}' and '{b}' intersect (by about {depth_mm:.1} mm); move them apart with translate")]
+    Intersecting {
+        /// Job name.
+        job: String,
+        /// First object.
+        a: String,
+        /// Second object.
+        b: String,
+        /// Estimated penetration depth.
+        depth_mm: f64,
+    },
+}
+
+/// A labelled attachment shape in world mm with an orthonormal frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// Round pipe: axis through `point` along unit `axis`.
+    Cylinder {
+        /// Point on the axis.
+        point: Point3<f64>,
+        /// Unit axis.
+        axis: Vector3<f64>,
+        /// Diameter (mm).
+        diameter: f64,
+    },
+    /// Rectangular bar.
+    RectPrism {
+        /// Centre of the cross-section.
+        point: Point3<f64>,
+        /// Unit axis.
+        axis: Vector3<f64>,
+        /// Unit width direction (orthogonal to axis).
+        width_dir: Vector3<f64>,
+        /// Size along `width_dir` (mm).
+        width: f64,
+        /// Size along `axis x width_dir` (mm).
+        height: f64,
+    },
+    /// Board edge.
+    BoxEdge {
+        /// Point on the edge, mid-thickness.
+        point: Point3<f64>,
+        /// Unit edge direction.
+        edge: Vector3<f64>,
+        /// Unit direction out of the board (orthogonal to edge).
+        outward: Vector3<f64>,
+        /// Unit board normal (edge x outward, sign kept as given).
+        up: Vector3<f64>,
+        /// Thickness (mm).
+        thickness: f64,
+    },
+    /// Flat surface.
+    Plane {
+        /// Point on it.
+        point: Point3<f64>,
+        /// Unit outward normal.
+        normal: Vector3<f64>,
+    },
+}
+
+impl Shape {
+    /// The job-file type name.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Shape::Cylinder { .. } => "cylinder",
+            Shape::RectPrism { .. } => "rect_prism",
+            Shape::BoxEdge { .. } => "box_edge",
+            Shape::Plane { .. } => "plane",
+        }
+    }
+
+    /// The reference point of the shape.
+    pub fn point(&self) -> Point3<f64> {
+        match self {
+            Shape::Cylinder { point, .. }
+            | Shape::RectPrism { point, .. }
+            | Shape::BoxEdge { point, .. }
+            | Shape::Plane { point, .. } => *point,
+        }
+    }
+
+    /// Signed distance from `p` to the shape's solid (negative inside). Cylinders and prisms are
+    /// infinitely long, an edge is a half-infinite slab, a plane bounds a half-space behind it.
+    pub fn signed_distance(&self, p: &Point3<f64>) -> f64 {
+        match self {
+            Shape::Cylinder { point, axis, diameter } => {
+                let d = p - point;
+                (d - axis * d.dot(axis)).norm() - diameter / 2.0
+            }
+            Shape::RectPrism { point, axis, width_dir, width, height } => {
+                let d = p - point;
+                let hdir = axis.cross(width_dir);
+                box2_sd(d.dot(width_dir), d.dot(&hdir), width / 2.0, height / 2.0)
+            }
+            Shape::BoxEdge { point, outward, up, thickness, .. } => {
+                let d = p - point;
+                // Slab |up.d| <= t/2, extending towards -outward.
+                let across = d.dot(up).abs() - thickness / 2.0;
+                let along = d.dot(outward);
+                if along <= 0.0 {
+                    across
+                } else if across <= 0.0 {
+                    along
+                } else {
+                    (along * along + across * across).sqrt()
+                }
+            }
+            Shape::Plane { point, normal } => (p - point).dot(normal),
+        }
+    }
+
+    /// A finite mesh standing for the shape (for previews, intersection tests and fused
+    /// objects): `extent_mm` long along an axis, or square for a plane/edge.
+    pub fn proxy_mesh(&self, extent_mm: f64, fragments: u32) -> Mesh {
+        let n = fragments.max(8) as usize;
+        match self {
+            Shape::Cylinder { point, axis, diameter } => {
+                let (u, v) = perpendicular_pair(axis);
+                prism_mesh(point, axis, extent_mm, &(0..n)
+                    .map(|i| {
+                        let a = std::f64::consts::TAU * i as f64 / n as f64;
+                        u * (diameter / 2.0 * a.cos()) + v * (diameter / 2.0 * a.sin())
+                    })
+                    .collect::<Vec<_>>())
+            }
+            Shape::RectPrism { point, axis, width_dir, width, height } => {
+                let h = axis.cross(width_dir);
+                let (a, b) = (width_dir * (width / 2.0), h * (height / 2.0));
+                prism_mesh(point, axis, extent_mm, &[-a - b, a - b, a + b, -a + b])
+            }
+            Shape::BoxEdge { point, edge, outward, up, thickness } => {
+                let centre = point - outward * (extent_mm / 2.0);
+                let (a, b) = (outward * (extent_mm / 2.0), up * (thickness / 2.0));
+                let mut m = prism_mesh(&centre, edge, extent_mm, &[-a - b, a - b, a + b, -a + b]);
+                if edge.dot(&outward.cross(up)) < 0.0 {
+                    m.flip();
+                }
+                m
+            }
+            Shape::Plane { point, normal } => {
+                let (u, v) = perpendicular_pair(normal);
+                let t = (extent_mm * 0.02).max(1.0);
+                let centre = point - normal * (t / 2.0);
+                let (a, b) = (u * (extent_mm / 2.0), v * (extent_mm / 2.0));
+                prism_mesh(&centre, normal, t, &[-a - b, a - b, a + b, -a + b])
+            }
+        }
+    }
+}
+
+fn box2_sd(x: f64, y: f64, hx: f64, hy: f64) -> f64 {
+    let (dx, dy) = (x.abs() - hx, y.abs() - hy);
+    let outside = (dx.max(0.0).powi(2) + dy.max(0.0).powi(2)).sqrt();
+    outside + dx.max(dy).min(0.0)
+}
+
+/// Two unit vectors completing `axis` to a right-handed orthonormal frame (u, v, axis).
+pub fn perpendicular_pair(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let a = axis.normalize();
+    let helper = if a.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let u = (helper - a * helper.dot(&a)).normalize();
+    let v = a.cross(&u);
+    (u, v)
+}
+
+/// A closed prism: the CCW (seen from +axis) outline `ring` swept along `axis` by `length`,
+/// centred on `centre`.
+fn prism_mesh(centre: &Point3<f64>, axis: &Vector3<f64>, length: f64, ring: &[Vector3<f64>]) -> Mesh {
+    let n = ring.len() as u32;
+    let a = axis.normalize() * (length / 2.0);
+    let mut m = Mesh::default();
+    for r in ring {
+        m.vertices.push(centre + r - a);
+    }
+    for r in ring {
+        m.vertices.push(centre + r + a);
+    }
+    let (bot_c, top_c) = (2 * n, 2 * n + 1);
+    m.vertices.push(centre - a);
+    m.vertices.push(centre + a);
+    for i in 0..n {
+        let j = (i + 1) % n;
+        m.triangles.push([i, j, n + j]);
+        m.triangles.push([i, n + j, n + i]);
+        m.triangles.push([bot_c, j, i]);
+        m.triangles.push([top_c, n + i, n + j]);
+    }
+    // Orientation depends on the ring's handedness about the axis: make the volume positive.
+    if m.volume() < 0.0 {
+        m.flip();
+    }
+    m
+}
+
+/// One object in the world frame, mm.
+#[derive(Clone, Debug)]
+pub struct PlacedObject {
+    /// Name from the job.
+    pub name: String,
+    /// Held or base.
+    pub role: Role,
+    /// The posed mesh in mm, if any.
+    pub mesh: Option<Mesh>,
+    /// Mesh file, if any.
+    pub mesh_path: Option<PathBuf>,
+    /// The labelled shape in mm, if any.
+    pub shape: Option<Shape>,
+    /// Mass in kg (held only).
+    pub mass_kg: f64,
+    /// World centre of mass (mm).
+    pub center_of_mass: Point3<f64>,
+    /// The job section (free-form options, holder choice).
+    pub section: ObjectSection,
+    /// The pose applied to the mesh (mesh units -> world mm).
+    pub pose: Matrix4<f64>,
+}
+
+impl PlacedObject {
+    /// The geometry standing for the object: its mesh, else a proxy of its shape.
+    pub fn solid_mesh(&self, extent_mm: f64) -> Mesh {
+        match (&self.mesh, &self.shape) {
+            (Some(m), _) => m.clone(),
+            (None, Some(s)) => s.proxy_mesh(extent_mm, 48),
+            (None, None) => Mesh::default(),
+        }
+    }
+
+    /// A representative point (centre of mass for the held object, else the shape point or
+    /// mesh centroid).
+    pub fn reference_point(&self) -> Point3<f64> {
+        if self.role == Role::Held {
+            return self.center_of_mass;
+        }
+        match (&self.shape, &self.mesh) {
+            (Some(s), _) => s.point(),
+            (None, Some(m)) => m.volume_centroid(),
+            _ => Point3::origin(),
+        }
+    }
+
+    /// True when the object gets a free-form shell (no shape, or `holder = "free_form"`).
+    pub fn is_free_form(&self) -> bool {
+        !self.section.printed && (self.section.holder == "free_form" || (self.shape.is_none() && self.section.holder == "auto"))
+    }
+}
+
+/// Both objects of a job in the world frame.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The held object.
+    pub held: PlacedObject,
+    /// The base object.
+    pub base: PlacedObject,
+    /// Unit gravity direction.
+    pub gravity: Vector3<f64>,
+}
+
+/// OpenSCAD's `rotate([x, y, z])`: Rz * Ry * Rx, angles in degrees.
+pub fn euler_xyz_deg(r: [f64; 3]) -> Matrix4<f64> {
+    let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), r[0].to_radians());
+    let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), r[1].to_radians());
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), r[2].to_radians());
+    (rz * ry * rx).to_homogeneous()
+}
+
+fn v3(a: [f64; 3], s: f64) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2]) * s
+}
+
+fn shape_to_world(spec: &ShapeSpec, s: f64) -> Shape {
+    let unit = |a: &[f64; 3]| v3(*a, 1.0).normalize();
+    match spec {
+        ShapeSpec::Cylinder { point, axis, diameter } => {
+            Shape::Cylinder { point: Point3::from(v3(*point, s)), axis: unit(axis), diameter: diameter * s }
+        }
+        ShapeSpec::RectPrism { point, axis, width_dir, width, height } => {
+            let a = unit(axis);
+            let w = unit(width_dir);
+            let w = (w - a * w.dot(&a)).normalize();
+            Shape::RectPrism { point: Point3::from(v3(*point, s)), axis: a, width_dir: w, width: width * s, height: height * s }
+        }
+        ShapeSpec::BoxEdge { point, edge, outward, up, thickness } => {
+            let e = unit(edge);
+            let o = unit(outward);
+            let o = (o - e * o.dot(&e)).normalize();
+            let u0 = unit(up);
+            let u = e.cross(&o);
+            let u = if u.dot(&u0) < 0.0 { -u } else { u };
+            Shape::BoxEdge { point: Point3::from(v3(*point, s)), edge: e, outward: o, up: u, thickness: thickness * s }
+        }
+        ShapeSpec::Plane { point, normal } => Shape::Plane { point: Point3::from(v3(*point, s)), normal: unit(normal) },
+    }
+}
+
+fn place(job: &Job, o: &ObjectSection) -> Result<PlacedObject, SceneError> {
+    let s = job.file.units.to_mm();
+    let pose = Matrix4::new_translation(&v3(o.translate, s)) * euler_xyz_deg(o.rotate_deg);
+    let mesh = match &o.mesh {
+        None => None,
+        Some(path) => {
+            let raw = io::load(path).map_err(|source| SceneError::Mesh { object: o.name.clone(), source })?;
+            let report = check::inspect(&raw);
+            if let Some(problem) = report.problems() {
+                if !(o.role == Role::Base && o.shape.is_some()) || report.triangles == 0 {
+                    return Err(SceneError::BadTopology { object: o.name.clone(), path: path.clone(), problem });
+                }
+            }
+            let ms = o.mesh_units.unwrap_or(job.file.units).to_mm();
+            let m = raw.transformed(&(pose * Matrix4::new_scaling(ms)));
+            Some(m)
+        }
+    };
+    let shape = o.shape.as_ref().map(|sp| shape_to_world(sp, s));
+    let center_of_mass = match (o.center_of_mass, &mesh, &shape) {
+        (Some(c), _, _) => Point3::from(v3(c, s)),
+        (None, Some(m), _) => m.volume_centroid(),
+        (None, None, Some(sh)) => sh.point(),
+        _ => Point3::origin(),
+    };
+    Ok(PlacedObject {
+        name: o.name.clone(),
+        role: o.role,
+        mesh,
+        mesh_path: o.mesh.clone(),
+        shape,
+        mass_kg: o.mass_kg.unwrap_or(0.0),
+        center_of_mass,
+        section: o.clone(),
+        pose,
+    })
+}
+
+/// Loads and places both objects and checks that they do not intersect.
+pub fn build_scene(job: &Job) -> Result<Scene, SceneError> {
+    let held = place(job, job.held())?;
+    let base = place(job, job.base())?;
+    let g = v3(job.file.gravity, 1.0).normalize();
+    let scene = Scene { held, base, gravity: g };
+    if let Some(depth) = penetration_depth(&scene.held, &scene.base) {
+        return Err(SceneError::Intersecting {
+            job: job.display_name(),
+            a: scene.held.name.clone(),
+            b: scene.base.name.clone(),
+            depth_mm: depth,
+        });
+    }
+    Ok(scene)
+}
+
+/// Tolerance below which touching objects are not called intersecting (mm).
+const CONTACT_TOLERANCE_MM: f64 = 0.5;
+
+/// How deep the two objects overlap (mm), or `None` when they are apart.
+fn penetration_depth(a: &PlacedObject, b: &PlacedObject) -> Option<f64> {
+    let mut worst: f64 = 0.0;
+    // Shape vs the other's points: exact signed distances.
+    for (x, y) in [(a, b), (b, a)] {
+        if let Some(shape) = &x.shape {
+            if x.mesh.is_none() || x.role == Role::Base {
+                let size = y.solid_mesh(200.0).bbox().size().norm().max(10.0);
+                let pts = y.solid_mesh(size * 2.0);
+                let sample = sample_points(&pts, 4000);
+                for p in &sample {
+                    worst = worst.max(-shape.signed_distance(p));
+                }
+            }
+        }
+    }
+    // Mesh vs mesh: points of one inside the other (winding number).
+    if let (Some(ma), Some(mb)) = (&a.mesh, &b.mesh) {
+        if ma.bbox().overlaps(&mb.bbox(), CONTACT_TOLERANCE_MM) {
+            for (x, y) in [(ma, mb), (mb, ma)] {
+                let yb = y.bbox();
+                for p in sample_points(x, 1500) {
+                    if (0..3).all(|k| p[k] > yb.min[k] && p[k] < yb.max[k]) && winding_number(y, &p) > 0.5 {
+                        worst = worst.max(CONTACT_TOLERANCE_MM * 2.0);
+                    }
+                }
+            }
+        }
+    }
+    (worst > CONTACT_TOLERANCE_MM).then_some(worst)
+}
+
+/// Up to `n` points spread over the mesh: vertices (strided) and barycentres.
+fn sample_points(m: &Mesh, n: usize) -> Vec<Point3<f64>> {
+    let stride = (m.vertices.len() / n.max(1)).max(1);
+    let mut pts: Vec<Point3<f64>> = m.vertices.iter().step_by(stride).copied().collect();
+    let tstride = (m.triangles.len() / n.max(1)).max(1);
+    pts.extend((0..m.triangles.len()).step_by(tstride).map(|t| m.barycentre(t)));
+    pts
+}
+
+/// Generalised winding number of a closed mesh at `p` (1 inside, 0 outside).
+pub fn winding_number(m: &Mesh, p: &Point3<f64>) -> f64 {
+    let mut total = 0.0;
+    for t in 0..m.triangles.len() {
+        let [a, b, c] = m.corners(t);
+        let (a, b, c) = (a - p, b - p, c - p);
+        let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+        let num = a.dot(&b.cross(&c));
+        let den = la * lb * lc + a.dot(&b) * lc + b.dot(&c) * la + c.dot(&a) * lb;
+        total += 2.0 * num.atan2(den);
+    }
+    total / (4.0 * std::f64::consts::PI)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn openscad_rotation_order_is_z_after_y_after_x() {
+        let m = euler_xyz_deg([90.0, 0.0, 90.0]);
+        let p = m.transform_point(&Point3::new(0.0, 1.0, 0.0));
+        // rotate x 90: (0,1,0) -> (0,0,1); then z 90 keeps it.
+        assert!((p - Point3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn shape_proxies_are_closed_with_the_right_volume() {
+        let c = Shape::Cylinder { point: Point3::origin(), axis: Vector3::z(), diameter: 20.0 };
+        let m = c.proxy_mesh(50.0, 64);
+        assert!(check::inspect(&m).printable());
+        let exact = std::f64::consts::PI * 100.0 * 50.0;
+        assert!((m.volume() - exact).abs() / exact < 0.01);
+        let e = Shape::BoxEdge {
+            point: Point3::origin(),
+            edge: Vector3::x(),
+            outward: Vector3::y(),
+            up: Vector3::z(),
+            thickness: 18.0,
+        };
+        let m = e.proxy_mesh(100.0, 8);
+        assert!(check::inspect(&m).printable());
+        assert!(m.bbox().max.y.abs() < 1e-9, "the board lies behind its edge");
+    }
+
+    #[test]
+    fn winding_number_tells_inside_from_outside() {
+        let c = Shape::Cylinder { point: Point3::origin(), axis: Vector3::z(), diameter: 20.0 }.proxy_mesh(20.0, 32);
+        assert!((winding_number(&c, &Point3::origin()) - 1.0).abs() < 1e-6);
+        assert!(winding_number(&c, &Point3::new(30.0, 0.0, 0.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn signed_distance_to_a_cylinder_is_radial() {
+        let c = Shape::Cylinder { point: Point3::origin(), axis: Vector3::z(), diameter: 20.0 };
+        assert!((c.signed_distance(&Point3::new(15.0, 0.0, 99.0)) - 5.0).abs() < 1e-12);
+    }
+}

@@ -1,1 +1,178 @@
-//! Integration tests: pipeline.
+//! Integration tests: the connect pipeline end to end on the reference jobs, the optimiser's
+//! behaviour under rising load, and the demo.
+
+use crate::common;
+use autoconnect::holders::optimize::{self, Load};
+use autoconnect::holders::HolderKind;
+use autoconnect::mesh::check;
+use autoconnect::pipeline::{self, ConnectOptions};
+use autoconnect::render::{self, Engine};
+use std::path::{Path, PathBuf};
+
+fn run_job(name: &str, engine: Option<Engine>) -> (tempfile::TempDir, PathBuf, serde_json::Value) {
+    let job = autoconnect::job::load_job(&common::shared().join("jobs").join(name)).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine, previews: false, progress: false })
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    (d, out, report)
+}
+
+fn rel(out: &Path, v: &serde_json::Value) -> PathBuf {
+    out.join(v.as_str().unwrap())
+}
+
+/// Every mechanical holder in the report: satisfies its constraints.
+fn assert_constraints(report: &serde_json::Value) {
+    for c in report["candidates"].as_array().unwrap() {
+        for h in c["holders"].as_array().unwrap() {
+            if h.get("grip_force_n").is_some() {
+                assert!(h["grip_force_n"].as_f64().unwrap() >= h["required_force_n"].as_f64().unwrap(), "{h}");
+                assert!(h["grip_torque_nm"].as_f64().unwrap() >= h["required_torque_nm"].as_f64().unwrap() - 1e-12, "{h}");
+            }
+        }
+        let rod = &c["rod"];
+        assert!(rod["radius_mm"].as_f64().unwrap() >= rod["required_radius_mm"].as_f64().unwrap());
+    }
+}
+
+fn cross_check_with_openscad(job: &str) {
+    let (_d, out, report) = run_job(job, Some(Engine::Embedded));
+    assert_constraints(&report);
+    assert_eq!(report["units"]["length"], "mm");
+    let cands = report["candidates"].as_array().unwrap().clone();
+    assert!(!cands.is_empty());
+    if !common::openscad_available() {
+        return;
+    }
+    use rayon::prelude::*;
+    cands.par_iter().for_each(|c| {
+        let assembly = rel(&out, &c["files"]["assembly"]);
+        let mesh = render::render_file(&assembly, &[], Engine::OpenScad).unwrap_or_else(|e| panic!("{e}"));
+        let rep = check::inspect(&mesh);
+        assert!(rep.printable(), "{job} {}: {:?}", c["id"], rep.problems());
+        let ours = c["volume_mm3"].as_f64().unwrap();
+        assert!(c["volume_measured"].as_bool().unwrap());
+        let err = (rep.volume - ours).abs() / ours;
+        assert!(err < 0.005, "{job} {}: OpenSCAD {:.1} vs report {:.1} mm^3 ({:.2}%)", c["id"], rep.volume, ours, err * 100.0);
+        // The holders' analytic volumes add up to the measured total within 3% once the
+        // rod (a cylinder) is accounted for.
+        let rod = &c["rod"];
+        let rod_v = std::f64::consts::PI * rod["radius_mm"].as_f64().unwrap().powi(2) * rod["length_mm"].as_f64().unwrap();
+        let parts: f64 = c["holders"].as_array().unwrap().iter().map(|h| h["volume_mm3"].as_f64().unwrap()).sum::<f64>() + rod_v;
+        let err = (parts - rep.volume).abs() / rep.volume;
+        assert!(err < 0.03, "{job} {}: parts {:.1} vs render {:.1} ({:.2}%)", c["id"], parts, rep.volume, err * 100.0);
+    });
+}
+
+#[test]
+fn the_bike_light_on_a_handlebar_renders_watertight_in_openscad_at_the_reported_volume() {
+    cross_check_with_openscad("light-handlebar.toml");
+}
+
+#[test]
+fn the_can_on_a_desk_leg_renders_watertight_in_openscad_at_the_reported_volume() {
+    cross_check_with_openscad("can-deskleg.toml");
+}
+
+#[test]
+fn a_printed_bunny_is_fused_to_a_suction_cup() {
+    let (_d, out, report) = run_job("bunny-window.toml", Some(Engine::Embedded));
+    let cands = report["candidates"].as_array().unwrap();
+    assert_eq!(cands.len(), 3);
+    for c in cands {
+        let types: Vec<&str> = c["holders"].as_array().unwrap().iter().map(|h| h["type"].as_str().unwrap()).collect();
+        assert_eq!(types, ["printed", "suction_cup"]);
+        let stl = autoconnect::mesh::io::load(&rel(&out, &c["files"]["stl"])).unwrap();
+        let rep = check::inspect(&stl);
+        assert!(rep.printable(), "{:?}", rep.problems());
+        assert_eq!(rep.components, 1, "bunny, rod and cup are one part");
+    }
+    // The candidates differ in where the rod meets the bunny.
+    let from: Vec<String> = cands.iter().map(|c| c["rod"]["from"].to_string()).collect();
+    assert!(from[0] != from[1] && from[1] != from[2]);
+}
+
+#[test]
+fn a_rising_load_never_shrinks_the_optimised_holder_and_always_meets_it() {
+    // The method's Fig. 6: volume grows with the load until the holder runs out of range.
+    for kind in HolderKind::ALL {
+        let (fit, _) = autoconnect::bench::typical_case(kind);
+        let mut last = 0.0;
+        let mut feasible = 0;
+        for step in 0..12 {
+            let mass = 0.02 * 1.5f64.powi(step);
+            let load = Load { mass_kg: mass, safety_factor: 5.0, lever_mm: 30.0 };
+            match optimize::optimise(kind, &fit, &load, 7) {
+                Ok(d) => {
+                    feasible += 1;
+                    assert!(d.grip_force_n >= load.required_force_n(), "{kind:?} {mass}");
+                    assert!(d.grip_torque_nm >= load.required_torque_nm(), "{kind:?} {mass}");
+                    assert!(d.volume_mm3 >= last * 0.995, "{kind:?}: {mass} kg gives {} < {last}", d.volume_mm3);
+                    last = d.volume_mm3;
+                }
+                Err(optimize::OptimizeError::Infeasible { best_safety_factor, .. }) => {
+                    assert!(best_safety_factor < 5.0, "{kind:?}: infeasible yet reaches s = {best_safety_factor}");
+                    // Once infeasible, heavier loads stay infeasible.
+                    for more in step..12 {
+                        let load = Load { mass_kg: 0.02 * 1.5f64.powi(more), safety_factor: 5.0, lever_mm: 30.0 };
+                        assert!(optimize::optimise(kind, &fit, &load, 7).is_err());
+                    }
+                    break;
+                }
+                Err(e) => panic!("{kind:?}: {e}"),
+            }
+        }
+        assert!(feasible >= 2, "{kind:?} carries at least the two lightest loads");
+    }
+}
+
+#[test]
+fn optimisation_is_deterministic_for_a_seed() {
+    let (fit, load) = autoconnect::bench::typical_case(HolderKind::SnapPipeClamp);
+    let a = optimize::optimise(HolderKind::SnapPipeClamp, &fit, &load, 3).unwrap();
+    let b = optimize::optimise(HolderKind::SnapPipeClamp, &fit, &load, 3).unwrap();
+    assert_eq!(a.params, b.params);
+}
+
+#[test]
+fn a_target_outside_the_table_is_clamped_and_reported() {
+    let kind = HolderKind::SnapPipeClamp;
+    let spec = autoconnect::holders::table::spec(kind);
+    let table_max = spec.grip.points.iter().map(|p| p[0]).fold(0.0, f64::max);
+    let d = (table_max + 10.0).min(spec.fit[0].max);
+    assert!(d > table_max, "the module must accept pipes beyond the table for this test");
+    let design = optimize::optimise(kind, &[d], &Load { mass_kg: 0.05, safety_factor: 2.0, lever_mm: 10.0 }, 1).unwrap();
+    assert!(design.clamped);
+    assert!(design.warnings[0].contains("clamped"));
+}
+
+#[test]
+fn a_hand_edited_parameter_re_renders_with_the_new_value() {
+    let (_d, out, report) = run_job("can-deskleg.toml", None);
+    let c = &report["candidates"][0];
+    let assembly = rel(&out, &c["files"]["assembly"]);
+    let base = render::render_file(&assembly, &[], Engine::Embedded).unwrap();
+    let thicker = render::render_file(&assembly, &[("rod_r".into(), "9".into())], Engine::Embedded).unwrap();
+    assert!(thicker.volume() > base.volume() * 1.01, "{} vs {}", thicker.volume(), base.volume());
+    if common::openscad_available() {
+        let o = render::render_file(&assembly, &[("rod_r".into(), "9".into())], Engine::OpenScad).unwrap();
+        assert!((o.volume() - thicker.volume()).abs() / o.volume() < 0.005);
+    }
+}
+
+#[test]
+fn the_demo_writes_a_print_ready_connector() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("demo");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_autoconnect"))
+        .args(["demo", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = autoconnect::mesh::io::load(&out.join("c01/connector.stl")).unwrap();
+    assert!(check::inspect(&m).printable());
+    let m3 = autoconnect::mesh::io::load(&out.join("c01/connector.3mf")).unwrap();
+    assert!((m3.volume() - m.volume()).abs() / m.volume() < 1e-3);
+}

@@ -55,3 +55,29 @@ impl HolderKind {
         HolderKind::ALL.into_iter().find(|k| k.name() == name)
     }
 }
+
+/// True when holder `kind` can grip a labelled shape of type `shape_type` (job-file name),
+/// as listed in `data/holders.toml` (`applies_to`).
+pub fn applies_to(kind: HolderKind, shape_type: &str) -> bool {
+    table::spec(kind).applies_to.iter().any(|s| shape_type_str(*s) == shape_type)
+}
+
+/// The job-file name of a table shape type.
+pub fn shape_type_str(t: table::ShapeType) -> &'static str {
+    match t {
+        table::ShapeType::Cylinder => "cylinder",
+        table::ShapeType::RectPrism => "rect_prism",
+        table::ShapeType::BoxEdge => "box_edge",
+        table::ShapeType::Plane => "plane",
+    }
+}
+
+/// The shape field name (`diameter`, `width`, `height`, `thickness`) feeding a fit argument.
+pub fn shape_field_str(f: table::ShapeField) -> &'static str {
+    match f {
+        table::ShapeField::Diameter => "diameter",
+        table::ShapeField::Width => "width",
+        table::ShapeField::Height => "height",
+        table::ShapeField::Thickness => "thickness",
+    }
+}

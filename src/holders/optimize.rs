@@ -1,1 +1,303 @@
-//! Choosing holder parameters: minimise V(x) under grip, fit and thickness constraints (COBYLA).
+//! Choosing holder parameters: minimise the printed volume V(x) subject to
+//! G_force(x) >= s*m*g and G_torque(x) >= s*l*m*g, the fit to the target dimension and the
+//! minimum-thickness limits (the parameter bounds), by COBYLA from 20 seeded random starts.
+//!
+//! The fit arguments (pipe diameter, bar size, board thickness) are fixed to the target's
+//! dimensions; only the design parameters move. Grip comes from Gaussian-RBF interpolants of
+//! the holder's table ([`super::rbf`]); a target outside the table's range is clamped there and
+//! reported. An infeasible load is an error naming the binding constraint and the best safety
+//! factor the holder can reach.
+
+use super::rbf::GaussianRbf;
+use super::table::{self, HolderSpec};
+use super::{volume, HolderKind};
+use crate::units::STANDARD_GRAVITY;
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+use std::sync::OnceLock;
+
+/// Number of random starts (the method's 20).
+pub const STARTS: usize = 20;
+
+/// Why a holder could not be designed.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum OptimizeError {
+    /// The target dimension is outside what the module can be built for.
+    #[error("{kind}: {name} = {value:.2} mm is outside the module's range [{min}, {max}] mm")]
+    FitOutOfRange {
+        /// Holder type name.
+        kind: &'static str,
+        /// Fit argument.
+        name: String,
+        /// Target value.
+        value: f64,
+        /// Module minimum.
+        min: f64,
+        /// Module maximum.
+        max: f64,
+    },
+    /// No parameters satisfy the load.
+    #[error(
+        "{kind}: infeasible load: the {constraint} constraint cannot be met (needs {required:.3} {unit}, at most {achievable:.3} {unit} reachable); the best achievable safety factor is {best_safety_factor:.2} (asked {asked:.2}); lower safety_factor or the mass, or choose another holder"
+    )]
+    Infeasible {
+        /// Holder type name.
+        kind: &'static str,
+        /// "grip force" or "grip torque".
+        constraint: &'static str,
+        /// Required value.
+        required: f64,
+        /// Best reachable value of that constraint.
+        achievable: f64,
+        /// N or N*m.
+        unit: &'static str,
+        /// Best safety factor reachable.
+        best_safety_factor: f64,
+        /// The job's safety factor.
+        asked: f64,
+    },
+    /// The table could not be interpolated.
+    #[error("{kind}: grip table: {detail}")]
+    Table {
+        /// Holder type name.
+        kind: &'static str,
+        /// What is wrong.
+        detail: String,
+    },
+}
+
+/// What the holder must carry.
+#[derive(Clone, Debug)]
+pub struct Load {
+    /// Held mass in kg.
+    pub mass_kg: f64,
+    /// Safety factor s.
+    pub safety_factor: f64,
+    /// Lever arm l from the centre of mass to the holder's rotation axis (mm).
+    pub lever_mm: f64,
+}
+
+impl Load {
+    /// s*m*g in N.
+    pub fn required_force_n(&self) -> f64 {
+        self.safety_factor * self.mass_kg * STANDARD_GRAVITY
+    }
+    /// s*l*m*g in N*m.
+    pub fn required_torque_nm(&self) -> f64 {
+        self.safety_factor * self.lever_mm / 1000.0 * self.mass_kg * STANDARD_GRAVITY
+    }
+}
+
+/// An optimised holder.
+#[derive(Clone, Debug, Serialize)]
+pub struct HolderDesign {
+    /// Holder type.
+    #[serde(rename = "type")]
+    pub kind: HolderKind,
+    /// Fit argument names and values (mm) as used in the module.
+    pub fit: Vec<(String, f64)>,
+    /// Design parameter names and optimised values.
+    pub params: Vec<(String, f64)>,
+    /// Printed volume from the analytic model (mm^3).
+    pub volume_mm3: f64,
+    /// Interpolated grip force (N).
+    pub grip_force_n: f64,
+    /// s*m*g (N).
+    pub required_force_n: f64,
+    /// Interpolated grip torque (N*m).
+    pub grip_torque_nm: f64,
+    /// s*l*m*g (N*m).
+    pub required_torque_nm: f64,
+    /// True when the target lay outside the grip table's range and was clamped.
+    pub clamped: bool,
+    /// Human-readable notes (clamping).
+    pub warnings: Vec<String>,
+    /// Objective evaluations spent.
+    pub evaluations: usize,
+}
+
+impl HolderDesign {
+    /// Values of all module arguments in order (fit then design).
+    pub fn arguments(&self) -> Vec<(String, f64)> {
+        self.fit.iter().chain(&self.params).cloned().collect()
+    }
+}
+
+struct Interpolants {
+    force: GaussianRbf,
+    torque: GaussianRbf,
+}
+
+fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError> {
+    static CACHE: OnceLock<Vec<Result<Interpolants, String>>> = OnceLock::new();
+    let all = CACHE.get_or_init(|| {
+        HolderKind::ALL
+            .iter()
+            .map(|&k| {
+                let g = &table::spec(k).grip;
+                let force = GaussianRbf::fit(&g.points, &g.force_n).map_err(|e| e.to_string())?;
+                let torque = GaussianRbf::fit(&g.points, &g.torque_nm).map_err(|e| e.to_string())?;
+                Ok(Interpolants { force, torque })
+            })
+            .collect()
+    });
+    let i = HolderKind::ALL.iter().position(|&k| k == kind).expect("known kind");
+    all[i].as_ref().map_err(|detail| OptimizeError::Table { kind: kind.name(), detail: detail.clone() })
+}
+
+/// Grip force and torque interpolated at the full argument vector (fit + params); the flag says
+/// whether it was clamped into the table's range.
+pub fn grip(kind: HolderKind, args: &[f64]) -> Result<(f64, f64, bool), OptimizeError> {
+    let ip = interpolants(kind)?;
+    let f = ip.force.eval(args);
+    let t = ip.torque.eval(args);
+    Ok((f.value, t.value, f.clamped || t.clamped))
+}
+
+/// Designs holder `kind` for target dimensions `fit` (mm, in the table's fit order) and `load`.
+pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result<HolderDesign, OptimizeError> {
+    let spec: &HolderSpec = table::spec(kind);
+    for (f, v) in spec.fit.iter().zip(fit) {
+        if !(*v >= f.min && *v <= f.max) {
+            return Err(OptimizeError::FitOutOfRange { kind: kind.name(), name: f.name.clone(), value: *v, min: f.min, max: f.max });
+        }
+    }
+    let ip = interpolants(kind)?;
+    let d = spec.params.len();
+    let lo: Vec<f64> = spec.params.iter().map(|p| p.min).collect();
+    let hi: Vec<f64> = spec.params.iter().map(|p| p.max).collect();
+    let to_x = |u: &[f64]| -> Vec<f64> { (0..d).map(|k| lo[k] + u[k].clamp(0.0, 1.0) * (hi[k] - lo[k])).collect() };
+    let args = |x: &[f64]| -> Vec<f64> { fit.iter().copied().chain(x.iter().copied()).collect() };
+    let f_req = load.required_force_n();
+    let t_req = load.required_torque_nm();
+    let v_ref = volume::volume_mm3(kind, fit, &to_x(&vec![1.0; d])).max(1.0);
+    let evals = std::cell::Cell::new(0usize);
+    let objective = |u: &[f64], _: &mut ()| -> f64 {
+        evals.set(evals.get() + 1);
+        volume::volume_mm3(kind, fit, &to_x(u)) / v_ref
+    };
+    let g_force = |u: &[f64]| ip.force.eval(&args(&to_x(u))).value;
+    let g_torque = |u: &[f64]| ip.torque.eval(&args(&to_x(u))).value;
+    // Constraints as c(u) >= 0, normalised by the requirement; a small margin keeps the
+    // returned point strictly feasible.
+    const MARGIN: f64 = 1e-4;
+    let c_force = |u: &[f64], _: &mut ()| g_force(u) / f_req.max(1e-9) - 1.0 - MARGIN;
+    let c_torque = |u: &[f64], _: &mut ()| {
+        if t_req <= 1e-12 {
+            1.0
+        } else {
+            g_torque(u) / t_req - 1.0 - MARGIN
+        }
+    };
+    let cons: Vec<&dyn cobyla::Func<()>> = vec![&c_force, &c_torque];
+    let bounds = vec![(0.0, 1.0); d];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (kind as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for _ in 0..STARTS {
+        let u0: Vec<f64> = (0..d).map(|_| rng.gen_range(0.0..1.0)).collect();
+        let stop = cobyla::StopTols { ftol_rel: 1e-7, ..Default::default() };
+        let res = cobyla::minimize(objective, &u0, &bounds, &cons, (), 400, cobyla::RhoBeg::All(0.25), Some(stop));
+        let u = match res {
+            Ok((_, u, _)) | Err((_, u, _)) => u,
+        };
+        let feasible = g_force(&u) >= f_req && (t_req <= 1e-12 || g_torque(&u) >= t_req);
+        if feasible {
+            let v = volume::volume_mm3(kind, fit, &to_x(&u));
+            if best.as_ref().is_none_or(|b| v < b.0) {
+                best = Some((v, u));
+            }
+        }
+    }
+    let Some((volume_mm3, u)) = best else {
+        return Err(infeasible(kind, fit, load, ip, &lo, &hi, &mut rng));
+    };
+    let x = to_x(&u);
+    let a = args(&x);
+    let f = ip.force.eval(&a);
+    let t = ip.torque.eval(&a);
+    let clamped = f.clamped || t.clamped;
+    let mut warnings = Vec::new();
+    if clamped {
+        for (k, fs) in spec.fit.iter().enumerate() {
+            let (tlo, thi) = ip.force.range(k);
+            if fit[k] < tlo || fit[k] > thi {
+                warnings.push(format!(
+                    "{}: {} = {:.2} mm lies outside the grip table's range [{tlo:.2}, {thi:.2}] mm; grip was evaluated at the nearest table value (clamped)",
+                    kind.name(),
+                    fs.name,
+                    fit[k]
+                ));
+            }
+        }
+    }
+    Ok(HolderDesign {
+        kind,
+        fit: spec.fit.iter().map(|f| f.name.clone()).zip(fit.iter().copied()).collect(),
+        params: spec.params.iter().map(|p| p.name.clone()).zip(x.iter().copied()).collect(),
+        volume_mm3,
+        grip_force_n: f.value,
+        required_force_n: f_req,
+        grip_torque_nm: t.value,
+        required_torque_nm: t_req,
+        clamped,
+        warnings,
+        evaluations: evals.get(),
+    })
+}
+
+/// Builds the infeasibility error: the best reachable safety factor over the design box and the
+/// constraint that binds there.
+fn infeasible(
+    kind: HolderKind,
+    fit: &[f64],
+    load: &Load,
+    ip: &Interpolants,
+    lo: &[f64],
+    hi: &[f64],
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> OptimizeError {
+    let d = lo.len();
+    let weight = load.mass_kg * STANDARD_GRAVITY;
+    let torque_unit = load.lever_mm / 1000.0 * weight;
+    let ratio = |x: &[f64]| -> (f64, f64, f64) {
+        let a: Vec<f64> = fit.iter().copied().chain(x.iter().copied()).collect();
+        let gf = ip.force.eval(&a).value;
+        let gt = ip.torque.eval(&a).value;
+        let sf = gf / weight;
+        let st = if torque_unit > 1e-12 { gt / torque_unit } else { f64::INFINITY };
+        (sf.min(st), gf, gt)
+    };
+    // Sample corners, the centre and random points, then keep the best.
+    let mut pts: Vec<Vec<f64>> = (0..(1usize << d.min(10)))
+        .map(|m| (0..d).map(|k| if m >> k & 1 == 1 { hi[k] } else { lo[k] }).collect())
+        .collect();
+    for _ in 0..2000 {
+        pts.push((0..d).map(|k| rng.gen_range(lo[k]..=hi[k])).collect());
+    }
+    let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
+    let mut best_f = 0.0f64;
+    let mut best_t = 0.0f64;
+    for p in &pts {
+        let r = ratio(p);
+        best_f = best_f.max(r.1);
+        best_t = best_t.max(r.2);
+        if r.0 > best.0 {
+            best = r;
+        }
+    }
+    let force_binds = best_f < load.required_force_n();
+    let (constraint, required, achievable, unit) = if force_binds {
+        ("grip force", load.required_force_n(), best_f, "N")
+    } else {
+        ("grip torque", load.required_torque_nm(), best_t, "N*m")
+    };
+    OptimizeError::Infeasible {
+        kind: kind.name(),
+        constraint,
+        required,
+        achievable,
+        unit,
+        best_safety_factor: best.0.max(0.0),
+        asked: load.safety_factor,
+    }
+}

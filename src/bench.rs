@@ -1,0 +1,70 @@
+//! The `bench` subcommand: stage timings on built-in and reference inputs, printed as a table
+//! on stdout (one JSON object per line with `--json`-like fields, so scripts can read it).
+//!
+//! It measures what the issues set targets for: holder optimisation per type and per object,
+//! the embedded renderer against the OpenSCAD binary on an assembly with a 10k-triangle
+//! polyhedron, free-form shell generation / clustering / thickening on the shared meshes, and
+//! preview rendering of nine candidates.
+
+use crate::holders::optimize::{self, Load};
+use crate::holders::{table, HolderKind};
+use anyhow::Result;
+use std::time::Instant;
+
+/// Median of a few timings, ms.
+fn median_ms(mut runs: Vec<f64>) -> f64 {
+    runs.sort_by(f64::total_cmp);
+    runs[runs.len() / 2]
+}
+
+/// Times `f` `reps` times and returns the median in ms.
+pub fn time_ms<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
+    let runs = (0..reps.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64() * 1000.0
+        })
+        .collect();
+    median_ms(runs)
+}
+
+/// A typical target for each holder type (fit values in table order) and load.
+pub fn typical_case(kind: HolderKind) -> (Vec<f64>, Load) {
+    // A 25.4 mm handlebar, a 35 x 30 mm light body, an 18 mm shelf board.
+    let fit: Vec<f64> = table::spec(kind)
+        .fit
+        .iter()
+        .map(|f| match crate::holders::shape_field_str(f.from) {
+            "diameter" => 25.4,
+            "width" => 35.0,
+            "height" => 30.0,
+            _ => 18.0,
+        })
+        .collect();
+    (fit, Load { mass_kg: 0.15, safety_factor: 5.0, lever_mm: 40.0 })
+}
+
+/// One printed row.
+fn row(stage: &str, input: &str, ms: f64, target: &str) {
+    println!("{stage:<34} {input:<34} {ms:>10.1} ms   {target}");
+}
+
+/// Runs every measurement and prints the table.
+pub fn run(quick: bool) -> Result<()> {
+    let reps = if quick { 3 } else { 9 };
+    println!("{:<34} {:<34} {:>13}   target", "stage", "input", "median");
+    // Holder optimisation.
+    let mut cyl_total = 0.0;
+    for kind in HolderKind::ALL {
+        let (fit, load) = typical_case(kind);
+        let ms = time_ms(reps, || optimize::optimise(kind, &fit, &load, 1));
+        if table::spec(kind).applies_to.iter().any(|s| crate::holders::shape_type_str(*s) == "cylinder") {
+            cyl_total += ms;
+        }
+        row("optimise (20 COBYLA starts)", kind.name(), ms, "< 50 ms");
+    }
+    row("optimise all holders of a pipe", "3 pipe clamps", cyl_total, "< 200 ms");
+    crate::pictures::bench_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t))?;
+    Ok(())
+}

@@ -1,0 +1,200 @@
+//! The commands behind the CLI: each validates its flags into a configuration, runs the
+//! library and prints human text on stderr, machine-readable output on stdout.
+
+use crate::job;
+use crate::mesh::{check, io};
+use crate::pipeline::{self, ConnectOptions};
+use crate::render::{self, Engine};
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+
+/// The built-in demo job: a 0.4 kg bottle (70 mm) beside a 35 mm bike frame tube, both
+/// cylinders, so it needs no files.
+pub const DEMO_JOB: &str = r#"# Built-in demo: a bottle held beside a bike frame tube.
+units = "mm"
+safety_factor = 5.0
+gravity = [0, 0, -1]
+[material]
+sigma_max_mpa = 25.0
+[output]
+candidates = 3
+seed = 1
+[[object]]
+name = "bottle"
+role = "held"
+mass_kg = 0.4
+center_of_mass = [0, 70, 0]
+shape = { type = "cylinder", point = [0, 70, 0], axis = [0, 0, 1], diameter = 70 }
+[[object]]
+name = "frame_tube"
+role = "base"
+shape = { type = "cylinder", point = [0, 0, 0], axis = [0, 0.5, 1], diameter = 35 }
+"#;
+
+fn parse_engine(s: &str) -> Result<Option<Engine>> {
+    if s == "none" {
+        return Ok(None);
+    }
+    s.parse::<Engine>().map(Some).map_err(anyhow::Error::msg)
+}
+
+fn check_mesh_ext(out: &Path) -> Result<()> {
+    match out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("stl") | Some("3mf") => Ok(()),
+        _ => bail!("{}: output must end in .stl or .3mf", out.display()),
+    }
+}
+
+fn print_summary(report: &crate::report::Report, out: &Path) {
+    eprintln!("wrote {} candidate(s) to {} (seed {})", report.candidates.len(), out.display(), report.seed);
+    for c in &report.candidates {
+        let types: Vec<String> = c.holders.iter().map(|h| h["type"].as_str().unwrap_or("?").to_string()).collect();
+        eprintln!(
+            "  {}: {}  volume {:.0} mm^3 ({:.1} g)  rod r {:.2} mm",
+            c.id,
+            types.join(" + "),
+            c.volume_mm3,
+            c.mass_g,
+            c.rod.radius_mm
+        );
+    }
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// `autoconnect connect`.
+pub fn connect(job_path: &Path, out: &Path, force: bool, engine: &str, previews: bool, json: bool, progress: bool) -> Result<u8> {
+    let engine = parse_engine(engine)?;
+    let job = job::load_job(job_path)?;
+    let outcome = pipeline::connect(&job, &ConnectOptions { out_dir: out.to_path_buf(), force, engine, previews, progress })?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&outcome.report)?);
+    }
+    print_summary(&outcome.report, out);
+    Ok(0)
+}
+
+/// Splits `-D name=value` flags.
+pub fn parse_defines(defines: &[String]) -> Result<Vec<(String, String)>> {
+    defines
+        .iter()
+        .map(|d| {
+            let (n, v) = d.split_once('=').with_context(|| format!("-D {d}: expected NAME=VALUE"))?;
+            let n = n.trim();
+            if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '$') {
+                bail!("-D {d}: '{n}' is not a variable name");
+            }
+            Ok((n.to_string(), v.trim().to_string()))
+        })
+        .collect()
+}
+
+/// `autoconnect render`.
+pub fn render(file: &Path, out: &Path, engine: &str, defines: &[String], force: bool) -> Result<u8> {
+    let engine = parse_engine(engine)?.context("--engine none makes no sense for render")?;
+    check_mesh_ext(out)?;
+    if out.exists() && !force {
+        bail!("{}: already exists; pass --force to overwrite it", out.display());
+    }
+    let defines = parse_defines(defines)?;
+    let t = std::time::Instant::now();
+    let mesh = render::render_file(file, &defines, engine)?;
+    let rep = check::inspect(&mesh);
+    io::save(&mesh, out, force)?;
+    eprintln!(
+        "wrote {} ({} triangles, volume {:.1} mm^3, genus {}, {:.0} ms)",
+        out.display(),
+        rep.triangles,
+        rep.volume,
+        rep.genus,
+        t.elapsed().as_secs_f64() * 1000.0
+    );
+    Ok(0)
+}
+
+/// `autoconnect check`: exit 0 when printable, 3 when not.
+pub fn check(mesh: &Path, json: bool) -> Result<u8> {
+    let m = io::load(mesh)?;
+    let rep = check::inspect(&m);
+    if json {
+        let mut v = serde_json::to_value(&rep)?;
+        v["file"] = serde_json::json!(mesh.display().to_string());
+        v["printable"] = serde_json::json!(rep.printable());
+        v["problems"] = serde_json::json!(rep.problems());
+        v["units"] = serde_json::json!("file units (mm for our outputs)");
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        let b = m.bbox();
+        println!(
+            "{}: {} triangles, {} vertices, volume {:.3}, area {:.3}, genus {}, components {}, bbox {:.3} x {:.3} x {:.3}",
+            mesh.display(),
+            rep.triangles,
+            rep.vertices,
+            rep.volume,
+            rep.area,
+            rep.genus,
+            rep.components,
+            b.size().x,
+            b.size().y,
+            b.size().z
+        );
+        match rep.problems() {
+            None => println!("printable: watertight, consistently oriented, positive volume"),
+            Some(p) => println!("NOT printable: {p}"),
+        }
+    }
+    Ok(if rep.printable() { 0 } else { 3 })
+}
+
+/// `autoconnect demo`.
+pub fn demo(out: &Path, force: bool) -> Result<u8> {
+    let job = job::parse_job(DEMO_JOB, None)?;
+    let opts = ConnectOptions { out_dir: out.to_path_buf(), force, engine: Some(Engine::Embedded), previews: true, progress: true };
+    let outcome = pipeline::connect(&job, &opts)?;
+    print_summary(&outcome.report, out);
+    if let Some(c) = outcome.report.candidates.first() {
+        if let Some(stl) = c.files.get("stl").and_then(|v| v.as_str()) {
+            eprintln!("print-ready connector: {}", out.join(stl).display());
+        }
+    }
+    Ok(0)
+}
+
+/// `autoconnect preview`.
+pub fn preview(job_path: &Path, out: &Path, force: bool) -> Result<u8> {
+    let job = job::load_job(job_path)?;
+    let scene = crate::scene::build_scene(&job)?;
+    crate::pictures::write_job_preview(&scene, &job, out, force).map_err(anyhow::Error::msg)?;
+    eprintln!("wrote {}", out.display());
+    Ok(0)
+}
+
+/// `autoconnect pick`.
+pub fn pick(dir: &Path, id: &str, out: &Path, force: bool) -> Result<u8> {
+    check_mesh_ext(out)?;
+    if out.exists() && !force {
+        bail!("{}: already exists; pass --force to overwrite it", out.display());
+    }
+    let report_path = dir.join("report.json");
+    let text = std::fs::read_to_string(&report_path).with_context(|| format!("{}: cannot read the report", report_path.display()))?;
+    let report: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not a report", report_path.display()))?;
+    let cands = report["candidates"].as_array().with_context(|| format!("{}: no candidates", report_path.display()))?;
+    let c = cands.iter().find(|c| c["id"] == id).with_context(|| {
+        let ids: Vec<&str> = cands.iter().filter_map(|c| c["id"].as_str()).collect();
+        format!("{}: no candidate '{id}' (have {})", report_path.display(), ids.join(", "))
+    })?;
+    let assembly = dir.join(c["files"]["assembly"].as_str().context("candidate without assembly")?);
+    let mesh = render::render_file(&assembly, &[], Engine::Embedded)?;
+    io::save(&mesh, out, force)?;
+    let rep = check::inspect(&mesh);
+    eprintln!("wrote {} ({} triangles, volume {:.1} mm^3, printable: {})", out.display(), rep.triangles, rep.volume, rep.printable());
+    crate::pictures::report_slice(out);
+    Ok(0)
+}
+
+/// `autoconnect bench`.
+pub fn bench(quick: bool) -> Result<u8> {
+    crate::bench::run(quick)?;
+    Ok(0)
+}

@@ -1,0 +1,1 @@
+//! Pictures of jobs and candidates: glue between the pipeline and [`crate::preview`].
