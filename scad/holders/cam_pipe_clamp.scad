@@ -13,7 +13,7 @@
 //   pipe_d = outer diameter of the pipe, mm (fit from the cylinder; 10 to 120). Default: 25
 //   wall_t = radial wall of the ring and thickness of each ear and lever cheek, mm (2 to 8). Default: 3
 //   width = ring length along the pipe axis, mm (10 to 40). Default: 15
-//   cam_e = eccentricity of the cam lobe = closing stroke of the ears, mm (0.4 to 2). Default: 1
+//   cam_e = eccentricity of the cam lobe = closing stroke of the ears, mm (0.8 to 2; the first 0.63 mm take up the slide fit). Default: 1
 //   ---
 //   fn = facets of the circles (16 to 256). Default: 48
 // Named anchors:
@@ -76,6 +76,6 @@ function _cpc_ok(pipe_d, wall_t, width, cam_e, fn) =
     assert(pipe_d >= 10 && pipe_d <= 120, str("cam_pipe_clamp: pipe_d must be in [10, 120] mm, got ", pipe_d))
     assert(wall_t >= 2 && wall_t <= 8, str("cam_pipe_clamp: wall_t must be in [2, 8] mm (PLA needs >= 1.6 mm walls, the ears >= 2 mm), got ", wall_t))
     assert(width >= 10 && width <= 40, str("cam_pipe_clamp: width must be in [10, 40] mm (the ears hold a 4.5 mm bolt hole), got ", width))
-    assert(cam_e >= 0.4 && cam_e <= 2, str("cam_pipe_clamp: cam_e must be in [0.4, 2] mm, got ", cam_e))
+    assert(cam_e >= 0.8 && cam_e <= 2, str("cam_pipe_clamp: cam_e must be in [0.8, 2] mm, got ", cam_e))
     assert(fn >= 16 && fn <= 256, str("cam_pipe_clamp: fn must be in [16, 256], got ", fn))
     true;

@@ -1,6 +1,7 @@
 //! Mechanical holders for structured objects: the six holder types, their tables, grip
 //! interpolation and parameter optimisation.
 
+pub mod grip_model;
 pub mod optimize;
 pub mod rbf;
 pub mod table;
