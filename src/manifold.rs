@@ -1074,6 +1074,35 @@ impl Section {
     }
 }
 
+/// Triangulates planar outlines (outer counter-clockwise, holes clockwise, as
+/// [`Section::to_polygons`] gives them) with manifold's ear clipper. Returned indices point
+/// into the outlines' points concatenated in order; triangles are counter-clockwise.
+/// `epsilon` is the merge tolerance (negative: manifold's automatic value).
+pub fn triangulate(outlines: &[Vec<[f64; 2]>], epsilon: f64) -> Result<Vec<[usize; 3]>> {
+    if let Some(p) = outlines.iter().flatten().find(|p| !finite3(&p[..])) {
+        return Err(ManifoldError::InvalidInput { op: "triangulate", reason: format!("point {p:?} is not finite") });
+    }
+    let total: usize = outlines.iter().map(|o| o.len()).sum();
+    let polys = Polygons::new(outlines);
+    // SAFETY: the triangulation is constructed into fresh memory, copied into a buffer of the
+    // reported size, then freed.
+    let flat = unsafe {
+        let p = sys::manifold_alloc_triangulation();
+        sys::manifold_destruct_triangulation(p);
+        let t = sys::manifold_triangulate(p as *mut c_void, polys.0, epsilon);
+        let n = sys::manifold_triangulation_num_tri(t);
+        let mut flat = vec![0i32; 3 * n];
+        sys::manifold_triangulation_tri_verts(flat.as_mut_ptr() as *mut c_void, t);
+        sys::manifold_delete_triangulation(t);
+        flat
+    };
+    let tris: Vec<[usize; 3]> = flat.chunks_exact(3).map(|t| [t[0] as usize, t[1] as usize, t[2] as usize]).collect();
+    if tris.iter().flatten().any(|&i| i >= total) {
+        return Err(ManifoldError::InvalidInput { op: "triangulate", reason: "triangulation indices out of range".into() });
+    }
+    Ok(tris)
+}
+
 /// An owned `ManifoldCrossSectionVec` holding copies of regions (freed on drop).
 struct SectionVec(*mut sys::ManifoldCrossSectionVec);
 
@@ -1227,6 +1256,25 @@ mod tests {
         let area = 0.5 * 12.0 * 4.0 * (std::f64::consts::TAU / 12.0).sin();
         assert!(close(c.volume(), area * 3.0 / 3.0, 1e-9));
         assert!(c.split_by_plane([0.0, 0.0, 1.0], 2.9).unwrap().0.volume() > c.split_by_plane([0.0, 0.0, -1.0], -0.1).unwrap().0.volume());
+    }
+
+    #[test]
+    fn a_polygon_with_a_hole_triangulates_to_its_area() {
+        let outl = vec![
+            vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]],
+            vec![[1.0, 1.0], [1.0, 3.0], [3.0, 3.0], [3.0, 1.0]],
+        ];
+        let pts: Vec<[f64; 2]> = outl.iter().flatten().copied().collect();
+        let tris = triangulate(&outl, -1.0).unwrap();
+        assert_eq!(tris.len(), 8);
+        let area: f64 = tris
+            .iter()
+            .map(|t| {
+                let (a, b, c) = (pts[t[0]], pts[t[1]], pts[t[2]]);
+                0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+            })
+            .sum();
+        assert!(close(area, 12.0, 1e-12));
     }
 
     #[test]
