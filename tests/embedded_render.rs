@@ -1,1 +1,408 @@
 //! Integration tests: embedded_render.
+//!
+//! Conformance of the embedded geometry backend with OpenSCAD 2021.01: every case is built
+//! twice from the same description, as a `Csg` tree (embedded, manifold3d) and as .scad text
+//! (the openscad binary); volumes must agree within 0.5 % and bounding boxes within 0.05 mm.
+//! Also the OpenSCAD engine's own behaviour (warnings fail, timeouts kill, echo lines).
+
+use crate::common;
+use autoconnect::mesh::Mesh;
+use autoconnect::render::csg::{Csg, Matrix};
+use autoconnect::render::geometry::{build, build_detailed, GeometryError};
+use autoconnect::render::openscad::{echo_lines, echo_output, openscad_version, render_with_openscad, OpenscadError};
+use nalgebra::Point3;
+use rayon::prelude::*;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// One shape described twice: as a geometry tree and as the equivalent OpenSCAD source.
+#[derive(Clone)]
+struct S {
+    csg: Csg,
+    scad: String,
+}
+
+fn s(csg: Csg, scad: impl Into<String>) -> S {
+    S { csg, scad: scad.into() }
+}
+
+fn cube(size: [f64; 3], center: bool) -> S {
+    s(Csg::Cube { size, center }, format!("cube({size:?}, center={center});"))
+}
+
+fn sphere(r: f64, n: u32) -> S {
+    s(Csg::Sphere { r, fragments: n }, format!("sphere(r={r}, $fn={n});"))
+}
+
+fn cylinder(h: f64, r1: f64, r2: f64, center: bool, n: u32) -> S {
+    s(
+        Csg::Cylinder { h, r1, r2, center, fragments: n },
+        format!("cylinder(h={h}, r1={r1}, r2={r2}, center={center}, $fn={n});"),
+    )
+}
+
+fn square(size: [f64; 2], center: bool) -> S {
+    s(Csg::Square { size, center }, format!("square({size:?}, center={center});"))
+}
+
+fn circle(r: f64, n: u32) -> S {
+    s(Csg::Circle { r, fragments: n }, format!("circle(r={r}, $fn={n});"))
+}
+
+fn block(kids: &[S]) -> String {
+    kids.iter().map(|k| k.scad.as_str()).collect::<Vec<_>>().join(" ")
+}
+
+fn op(name: &str, kids: Vec<S>, make: fn(Vec<Csg>) -> Csg) -> S {
+    let scad = format!("{name}() {{ {} }}", block(&kids));
+    s(make(kids.into_iter().map(|k| k.csg).collect()), scad)
+}
+
+fn union(kids: Vec<S>) -> S {
+    op("union", kids, Csg::Union)
+}
+fn difference(kids: Vec<S>) -> S {
+    op("difference", kids, Csg::Difference)
+}
+fn intersection(kids: Vec<S>) -> S {
+    op("intersection", kids, Csg::Intersection)
+}
+fn hull(kids: Vec<S>) -> S {
+    op("hull", kids, Csg::Hull)
+}
+
+fn multmatrix(m: Matrix, kids: Vec<S>) -> S {
+    let rows: Vec<String> = m.iter().map(|r| format!("{r:?}")).collect();
+    let scad = format!("multmatrix([{}]) {{ {} }}", rows.join(", "), block(&kids));
+    s(Csg::Transform { matrix: m, children: kids.into_iter().map(|k| k.csg).collect() }, scad)
+}
+
+fn translate(v: [f64; 3], kids: Vec<S>) -> S {
+    let mut m = identity();
+    for i in 0..3 {
+        m[i][3] = v[i];
+    }
+    multmatrix(m, kids)
+}
+
+fn identity() -> Matrix {
+    let mut m = [[0.0; 4]; 4];
+    for (i, row) in m.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    m
+}
+
+/// Rotation about z by `deg` (as OpenSCAD's rotate([0,0,deg])) combined with a scale.
+fn rot_z_scale(deg: f64, sc: [f64; 3]) -> Matrix {
+    let (c, sn) = (deg.to_radians().cos(), deg.to_radians().sin());
+    [[c * sc[0], -sn * sc[1], 0.0, 0.0], [sn * sc[0], c * sc[1], 0.0, 0.0], [0.0, 0.0, sc[2], 0.0], [0.0, 0.0, 0.0, 1.0]]
+}
+
+fn linear_extrude(height: f64, center: bool, twist: f64, slices: u32, scale: [f64; 2], kids: Vec<S>) -> S {
+    let scad = format!(
+        "linear_extrude(height={height}, center={center}, twist={twist}, slices={slices}, scale={scale:?}) {{ {} }}",
+        block(&kids)
+    );
+    s(
+        Csg::LinearExtrude {
+            height,
+            center,
+            twist_deg: twist,
+            slices,
+            scale,
+            children: kids.into_iter().map(|k| k.csg).collect(),
+        },
+        scad,
+    )
+}
+
+fn rotate_extrude(angle: f64, n: u32, kids: Vec<S>) -> S {
+    let scad = format!("rotate_extrude(angle={angle}, $fn={n}) {{ {} }}", block(&kids));
+    s(Csg::RotateExtrude { angle_deg: angle, fragments: n, children: kids.into_iter().map(|k| k.csg).collect() }, scad)
+}
+
+fn polygon(points: Vec<[f64; 2]>, paths: Option<Vec<Vec<usize>>>) -> S {
+    let scad = match &paths {
+        None => format!("polygon(points={points:?});"),
+        Some(p) => format!("polygon(points={points:?}, paths={p:?});"),
+    };
+    s(Csg::Polygon { points, paths }, scad)
+}
+
+fn polyhedron(points: Vec<[f64; 3]>, faces: Vec<Vec<usize>>) -> S {
+    let scad = format!("polyhedron(points={points:?}, faces={faces:?});");
+    s(Csg::Polyhedron { points, faces }, scad)
+}
+
+fn resize(size: [f64; 3], auto: [bool; 3], kids: Vec<S>) -> S {
+    let scad = format!("resize({size:?}, auto={auto:?}) {{ {} }}", block(&kids));
+    s(Csg::Resize { size, auto, children: kids.into_iter().map(|k| k.csg).collect() }, scad)
+}
+
+/// Renders `shape` both ways and returns a description of the disagreement, if any.
+fn compare(name: &str, shape: &S) -> Result<String, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let scad = dir.path().join(format!("{name}.scad"));
+    std::fs::write(&scad, &shape.scad).map_err(|e| e.to_string())?;
+    let reference = render_with_openscad(&scad, &dir.path().join(format!("{name}.stl")), &[], Duration::from_secs(120))
+        .map_err(|e| format!("{name}: openscad: {e}\n  scad: {}", shape.scad))?;
+    let ours = build(&shape.csg).map_err(|e| format!("{name}: embedded: {e}"))?;
+    let (v_ref, v_ours) = (reference.volume(), ours.volume());
+    let dv = (v_ours - v_ref).abs() / v_ref;
+    let db = ours.bbox().max_corner_distance(&reference.bbox());
+    let line = format!("{name}: volume {v_ours:.4} vs openscad {v_ref:.4} ({:+.4}%), bbox off by {db:.4} mm", 100.0 * (v_ours - v_ref) / v_ref);
+    if dv > 0.005 || db > 0.05 {
+        return Err(format!("{line}\n  scad: {}", shape.scad));
+    }
+    Ok(line)
+}
+
+/// Compares all cases in parallel and fails listing every disagreement.
+fn conform(cases: Vec<(&str, S)>) {
+    if !common::openscad_available() {
+        return;
+    }
+    let results: Vec<Result<String, String>> = cases.par_iter().map(|(n, c)| compare(n, c)).collect();
+    let mut failures = Vec::new();
+    for r in results {
+        match r {
+            Ok(line) => eprintln!("{line}"),
+            Err(e) => failures.push(e),
+        }
+    }
+    assert!(failures.is_empty(), "{} case(s) disagree with OpenSCAD:\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn primitives_match_openscad_including_fn_variants_centering_and_cones() {
+    conform(vec![
+        ("cube", cube([3.0, 4.0, 5.0], false)),
+        ("cube_centered", cube([2.0, 6.0, 1.5], true)),
+        ("sphere_fn8", sphere(5.0, 8)),
+        ("sphere_fn7_odd", sphere(3.0, 7)),
+        ("sphere_fn16", sphere(4.0, 16)),
+        ("cylinder_fn10", cylinder(10.0, 3.0, 3.0, false, 10)),
+        ("cone_down_centered", cylinder(5.0, 3.0, 0.0, true, 8)),
+        ("cone_up", cylinder(4.0, 0.0, 2.0, false, 6)),
+        ("frustum_fn5", cylinder(3.0, 2.0, 1.0, true, 5)),
+    ]);
+}
+
+#[test]
+fn transforms_resize_and_polyhedra_match_openscad() {
+    // OpenSCAD's documented cube polyhedron (quad faces, clockwise seen from outside).
+    let pts = vec![
+        [0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 7.0, 0.0], [0.0, 7.0, 0.0],
+        [0.0, 0.0, 5.0], [10.0, 0.0, 5.0], [10.0, 7.0, 5.0], [0.0, 7.0, 5.0],
+    ];
+    let faces = vec![vec![0, 1, 2, 3], vec![4, 5, 1, 0], vec![7, 6, 5, 4], vec![5, 6, 2, 1], vec![6, 7, 3, 2], vec![7, 4, 0, 3]];
+    // A pyramid with a non-convex (L-shaped) base face.
+    let lpts = vec![[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 4.0, 0.0], [0.0, 4.0, 0.0], [1.0, 1.0, 3.0]];
+    let lfaces = vec![vec![0, 1, 2, 3, 4, 5], vec![0, 6, 1], vec![1, 6, 2], vec![2, 6, 3], vec![3, 6, 4], vec![4, 6, 5], vec![5, 6, 0]];
+    let mut mirror = identity();
+    mirror[0][0] = -1.0;
+    mirror[0][3] = 2.0;
+    conform(vec![
+        ("polyhedron_cube", polyhedron(pts, faces)),
+        ("polyhedron_l_pyramid", polyhedron(lpts, lfaces)),
+        ("rotated_scaled_cylinder", multmatrix(rot_z_scale(30.0, [2.0, 1.0, 0.5]), vec![cylinder(6.0, 2.0, 2.0, false, 12)])),
+        ("mirrored_cone", multmatrix(mirror, vec![cylinder(4.0, 0.0, 2.0, false, 7)])),
+        ("resize_auto", resize([10.0, 0.0, 0.0], [false, true, false], vec![translate([1.0, 1.0, 1.0], vec![cube([2.0, 4.0, 8.0], false)])])),
+        ("resize_sphere", resize([8.0, 4.0, 2.0], [false; 3], vec![sphere(3.0, 10)])),
+    ]);
+}
+
+#[test]
+fn booleans_and_hulls_match_openscad_including_coplanar_faces() {
+    conform(vec![
+        (
+            "difference_coplanar_through_hole",
+            difference(vec![cube([10.0, 10.0, 10.0], false), translate([5.0, 5.0, 0.0], vec![cylinder(10.0, 2.0, 2.0, false, 12)])]),
+        ),
+        (
+            "difference_flush_pocket",
+            difference(vec![cube([10.0, 10.0, 4.0], false), translate([2.0, 2.0, 2.0], vec![cube([6.0, 6.0, 2.0], false)])]),
+        ),
+        ("union_touching", union(vec![cube([2.0, 2.0, 2.0], false), translate([2.0, 0.0, 0.0], vec![cube([2.0, 2.0, 2.0], false)])])),
+        ("intersection_sphere_cube", intersection(vec![sphere(5.0, 12), cube([6.0, 6.0, 6.0], true)])),
+        ("hull_3d", hull(vec![sphere(2.0, 8), translate([8.0, 0.0, 3.0], vec![cube([1.0, 2.0, 3.0], false)])])),
+        (
+            "hull_2d_extruded",
+            linear_extrude(2.0, false, 0.0, 1, [1.0, 1.0], vec![hull(vec![circle(2.0, 10), translate([6.0, 1.0, 0.0], vec![square([1.0, 1.0], true)])])]),
+        ),
+        (
+            "difference_2d_extruded",
+            linear_extrude(3.0, true, 0.0, 1, [1.0, 1.0], vec![difference(vec![square([8.0, 6.0], true), circle(2.0, 9)])]),
+        ),
+    ]);
+}
+
+#[test]
+fn extrusions_match_openscad_twisted_scaled_and_partial() {
+    let lshape = || polygon(vec![[0.0, 0.0], [5.0, 0.0], [5.0, 1.0], [1.0, 1.0], [1.0, 4.0], [0.0, 4.0]], None);
+    let frame = || {
+        polygon(
+            vec![[0.0, 0.0], [6.0, 0.0], [6.0, 6.0], [0.0, 6.0], [1.0, 1.0], [5.0, 1.0], [5.0, 5.0], [1.0, 5.0]],
+            Some(vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]]),
+        )
+    };
+    conform(vec![
+        ("extrude_plain", linear_extrude(5.0, false, 0.0, 1, [1.0, 1.0], vec![lshape()])),
+        ("extrude_centered_with_hole", linear_extrude(4.0, true, 0.0, 1, [1.0, 1.0], vec![frame()])),
+        ("extrude_twist90_slices5", linear_extrude(10.0, false, 90.0, 5, [1.0, 1.0], vec![square([4.0, 2.0], true)])),
+        ("extrude_twist_pos_one_slice", linear_extrude(6.0, false, 60.0, 1, [1.0, 1.0], vec![translate([1.0, 0.0, 0.0], vec![square([3.0, 1.0], false)])])),
+        ("extrude_twist_neg_one_slice", linear_extrude(6.0, false, -60.0, 1, [1.0, 1.0], vec![translate([1.0, 0.0, 0.0], vec![square([3.0, 1.0], false)])])),
+        ("extrude_scaled", linear_extrude(5.0, false, 0.0, 1, [0.5, 1.5], vec![lshape()])),
+        ("extrude_twist_scale_hole", linear_extrude(8.0, true, 45.0, 4, [0.6, 0.6], vec![translate([-3.0, -3.0, 0.0], vec![frame()])])),
+        ("extrude_scale_zero_cone", linear_extrude(6.0, false, 0.0, 1, [0.0, 0.0], vec![circle(3.0, 10)])),
+        ("rotate_full_odd_fn5", rotate_extrude(360.0, 5, vec![translate([4.0, 0.0, 0.0], vec![square([1.0, 1.0], false)])])),
+        ("rotate_full_torus", rotate_extrude(360.0, 12, vec![translate([5.0, 0.0, 0.0], vec![circle(1.5, 8)])])),
+        ("rotate_partial_120", rotate_extrude(120.0, 12, vec![translate([3.0, 0.0, 0.0], vec![square([2.0, 3.0], false)])])),
+        ("rotate_partial_100_fn10", rotate_extrude(100.0, 10, vec![translate([2.0, 0.0, 0.0], vec![lshape()])])),
+        ("rotate_touching_axis", rotate_extrude(360.0, 10, vec![polygon(vec![[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]], None)])),
+        (
+            "rotate_2d_multmatrix_profile",
+            rotate_extrude(360.0, 9, vec![multmatrix(rot_z_scale(20.0, [1.0, 2.0, 5.0]), vec![translate([4.0, 0.0, 7.0], vec![square([1.0, 1.0], false)])])]),
+        ),
+    ]);
+}
+
+#[test]
+fn mixing_two_and_three_dimensional_children_is_an_error_naming_the_operator() {
+    let mixed = Csg::Difference(vec![Csg::Cube { size: [2.0; 3], center: false }, Csg::Circle { r: 1.0, fragments: 8 }]);
+    let err = build(&mixed).unwrap_err();
+    assert_eq!(err, GeometryError::MixedDimensions { op: "difference" });
+    assert!(err.to_string().contains("difference()"));
+    let extrude3d = Csg::LinearExtrude {
+        height: 1.0,
+        center: false,
+        twist_deg: 0.0,
+        slices: 1,
+        scale: [1.0, 1.0],
+        children: vec![Csg::Cube { size: [1.0; 3], center: false }],
+    };
+    assert_eq!(build(&extrude3d).unwrap_err(), GeometryError::Expected2d { op: "linear_extrude" });
+}
+
+/// A closed, outward UV sphere with about `2 * n * n` triangles (a stand-in for a free-form shell).
+fn uv_sphere(r: f64, n: usize, centre: [f64; 3]) -> Mesh {
+    let mut v = vec![Point3::new(centre[0], centre[1], centre[2] + r), Point3::new(centre[0], centre[1], centre[2] - r)];
+    for i in 1..n {
+        let phi = std::f64::consts::PI * i as f64 / n as f64;
+        for j in 0..n {
+            let th = std::f64::consts::TAU * j as f64 / n as f64;
+            v.push(Point3::new(centre[0] + r * phi.sin() * th.cos(), centre[1] + r * phi.sin() * th.sin(), centre[2] + r * phi.cos()));
+        }
+    }
+    let idx = |i: usize, j: usize| (2 + (i - 1) * n + j % n) as u32;
+    let mut t = Vec::new();
+    for j in 0..n {
+        t.push([0, idx(1, j), idx(1, j + 1)]);
+        t.push([1, idx(n - 1, j + 1), idx(n - 1, j)]);
+    }
+    for i in 1..n - 1 {
+        for j in 0..n {
+            t.push([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)]);
+            t.push([idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)]);
+        }
+    }
+    Mesh::new(v, t)
+}
+
+#[test]
+fn a_union_of_holders_and_a_ten_thousand_triangle_shell_builds_quickly() {
+    let shell = uv_sphere(20.0, 71, [0.0, 0.0, 0.0]);
+    assert!(shell.triangles.len() > 9_900, "{}", shell.triangles.len());
+    let holder = |x: f64| {
+        Csg::Difference(vec![
+            Csg::Transform {
+                matrix: {
+                    let mut m = identity();
+                    m[0][3] = x;
+                    m
+                },
+                children: vec![Csg::Cylinder { h: 30.0, r1: 12.0, r2: 12.0, center: true, fragments: 64 }],
+            },
+            Csg::Transform {
+                matrix: {
+                    let mut m = identity();
+                    m[0][3] = x;
+                    m
+                },
+                children: vec![Csg::Cylinder { h: 32.0, r1: 9.0, r2: 9.0, center: true, fragments: 64 }],
+            },
+        ])
+    };
+    let tree = Csg::Union(vec![
+        holder(-25.0),
+        holder(25.0),
+        Csg::Cube { size: [60.0, 6.0, 6.0], center: true },
+        Csg::Mesh(Arc::new(shell)),
+    ]);
+    let t = Instant::now();
+    let b = build_detailed(&tree).unwrap();
+    let dt = t.elapsed();
+    eprintln!("holders + 10k-triangle shell: {} triangles, genus {}, {:?}", b.mesh.triangles.len(), b.genus, dt);
+    assert_eq!(b.components, 1);
+    // Generous for the shared, unoptimised test build; release builds take a fraction of it.
+    assert!(dt < Duration::from_secs(3), "took {dt:?}");
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn openscad_warnings_fail_a_render_even_when_it_exits_zero() {
+    if !common::openscad_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scad = write(dir.path(), "warn.scad", "cube(size = w);\ncube(2);\n");
+    let err = render_with_openscad(&scad, &dir.path().join("warn.stl"), &[], Duration::from_secs(60)).unwrap_err();
+    match &err {
+        OpenscadError::Failed { code, lines, .. } => {
+            assert_eq!(*code, Some(0));
+            assert!(lines.iter().any(|l| l.contains("WARNING") && l.contains("'w'")), "{lines:?}");
+        }
+        other => panic!("expected Failed, got {other}"),
+    }
+    // The same file with the variable defined on the command line renders cleanly.
+    let defines = [("w".to_string(), "[3, 2, 1]".to_string())];
+    let mesh = render_with_openscad(&scad, &dir.path().join("ok.stl"), &defines, Duration::from_secs(60)).unwrap();
+    // cube([3,2,1]) and cube(2) overlap in 2 x 2 x 1.
+    assert!((mesh.volume() - (6.0 + 8.0 - 4.0)).abs() < 1e-6, "{}", mesh.volume());
+    assert!(openscad_version().is_some_and(|v| v.starts_with("20")));
+}
+
+#[test]
+fn a_slow_openscad_render_is_killed_at_the_timeout() {
+    if !common::openscad_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scad = write(dir.path(), "slow.scad", "minkowski() { sphere(10, $fn=60); cube(10, center=true); rotate([10,20,30]) cylinder(h=5, r=3, $fn=60); }\n");
+    let t = Instant::now();
+    let err = render_with_openscad(&scad, &dir.path().join("slow.stl"), &[], Duration::from_millis(700)).unwrap_err();
+    assert!(matches!(err, OpenscadError::Timeout { .. }), "{err}");
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+}
+
+#[test]
+fn echo_lines_come_back_in_order_and_warnings_are_reported() {
+    if !common::openscad_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scad = write(dir.path(), "echo.scad", "echo(\"a\", 1 + 2);\necho(v = [n, 2]);\n");
+    let lines = echo_lines(&scad, &[("n".into(), "7".into())]).unwrap();
+    assert_eq!(lines, vec!["\"a\", 3".to_string(), "v = [7, 2]".to_string()]);
+    let out = echo_output(&scad, &[]).unwrap();
+    assert_eq!(out.echo[1], "v = [undef, 2]");
+    assert!(out.diagnostics.iter().any(|l| l.contains("WARNING")), "{:?}", out.diagnostics);
+    assert!(matches!(echo_lines(&scad, &[]), Err(OpenscadError::Failed { .. })));
+}

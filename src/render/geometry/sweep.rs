@@ -45,22 +45,22 @@ fn signed_area(o: &[[f64; 2]]) -> f64 {
 }
 
 /// Two triangles per profile edge between ring `lo` and ring `hi` (ring = one placement of all
-/// points, `np` points each). `first_diagonal` joins (lo, i) with (hi, i+1) for an edge
-/// traversed counter-clockwise; otherwise (lo, i+1) with (hi, i). Triangles face right of the
-/// edge direction when `hi` lies in the sweep's forward direction.
-fn join_rings(p: &Profile, lo: usize, hi: usize, first_diagonal: bool, tris: &mut Vec<[u32; 3]>) {
+/// points, `np` points each), for corners a = (lo, i), b = (lo, i+1), c = (hi, i+1),
+/// d = (hi, i). `split_ac(a, b, c, d, ccw)` says whether the quad is split along a-c (else
+/// b-d); `ccw` tells whether the outline runs counter-clockwise (outer) or not (hole).
+/// Triangles face right of the edge direction when `hi` lies in the sweep's forward direction.
+fn join_rings(p: &Profile, lo: usize, hi: usize, split_ac: &dyn Fn([u32; 4], bool) -> bool, tris: &mut Vec<[u32; 3]>) {
     let np = p.points;
     let mut start = 0;
     for o in &p.outlines {
         let ccw = signed_area(o) > 0.0;
-        let diag = first_diagonal == ccw;
         for i in 0..o.len() {
             let j = (i + 1) % o.len();
             let a = (lo * np + start + i) as u32;
             let b = (lo * np + start + j) as u32;
             let c = (hi * np + start + j) as u32;
             let d = (hi * np + start + i) as u32;
-            if diag {
+            if split_ac([a, b, c, d], ccw) {
                 tris.push([a, b, c]);
                 tris.push([a, c, d]);
             } else {
@@ -120,11 +120,22 @@ pub(super) fn linear_extrude(section: &Section, lp: &LinearParams) -> Result<Sol
             vertices.push(Point3::new(sx * x, sy * y, z));
         }
     }
-    // OpenSCAD splits each side quad along the diagonal chosen from the slice's rotation.
-    let first_diagonal = sind(lp.twist_deg / slices as f64) > 0.0;
+    // OpenSCAD splits each (generally non-planar) side quad along its shorter diagonal; on a
+    // tie the slice's rotation decides (a-c on outer outlines for clockwise twist).
+    let twist_rule = sind(lp.twist_deg / slices as f64) > 0.0;
+    let split_ac = |[a, b, c, d]: [u32; 4], ccw: bool| {
+        let v = |i: u32| vertices[i as usize];
+        let (ac, bd) = ((v(a) - v(c)).norm_squared(), (v(b) - v(d)).norm_squared());
+        let tie = 1e-9 * ac.max(bd);
+        if (ac - bd).abs() > tie {
+            ac < bd
+        } else {
+            twist_rule == ccw
+        }
+    };
     let mut tris = Vec::with_capacity(2 * p.points * slices + 2 * p.cap.len());
     for k in 0..slices {
-        join_rings(&p, k, k + 1, first_diagonal, &mut tris);
+        join_rings(&p, k, k + 1, &split_ac, &mut tris);
     }
     cap(&p, 0, true, &mut tris);
     cap(&p, slices, false, &mut tris);
@@ -132,8 +143,9 @@ pub(super) fn linear_extrude(section: &Section, lp: &LinearParams) -> Result<Sol
 }
 
 /// OpenSCAD's `rotate_extrude`: the profile (x, y) becomes (x cos a, x sin a, y) for
-/// `steps + 1` angles a = angle*j/steps (a closed ring of `fragments` steps for 360 degrees),
-/// with `steps = max(floor(fragments*|angle|/360), 1)` for a partial angle.
+/// `steps + 1` angles a = angle*j/steps, `steps = max(floor(fragments*|angle|/360), 1)`, for a
+/// partial angle; a full turn is a closed ring of `fragments` steps at a = 180 + 360*j/fragments
+/// (OpenSCAD 2021.01 starts full revolutions at -x).
 pub(super) fn rotate_extrude(section: &Section, angle_deg: f64, fragments: u32) -> Result<Solid, GeometryError> {
     const NODE: &str = "rotate_extrude";
     let (lo, hi) = section.bounds().unwrap_or(([0.0; 2], [0.0; 2]));
@@ -153,7 +165,7 @@ pub(super) fn rotate_extrude(section: &Section, angle_deg: f64, fragments: u32) 
     let p = profile(section, NODE)?;
     let mut vertices = Vec::with_capacity(p.points * rings);
     for j in 0..rings {
-        let a = if full { 360.0 * j as f64 / steps as f64 } else { angle * j as f64 / steps as f64 };
+        let a = if full { 180.0 + 360.0 * j as f64 / steps as f64 } else { angle * j as f64 / steps as f64 };
         let (c, s) = (cosd(a), sind(a));
         for q in p.outlines.iter().flatten() {
             vertices.push(Point3::new(q[0] * c, q[0] * s, q[1]));
@@ -162,7 +174,7 @@ pub(super) fn rotate_extrude(section: &Section, angle_deg: f64, fragments: u32) 
     let mut tris = Vec::with_capacity(2 * p.points * steps + 2 * p.cap.len());
     for j in 0..steps {
         // Ring quads are planar (isosceles trapezoids), so the diagonal does not matter.
-        join_rings(&p, j, (j + 1) % rings, true, &mut tris);
+        join_rings(&p, j, (j + 1) % rings, &|_, _| true, &mut tris);
     }
     if !full {
         // Before the flip below everything faces inward: the start cap's counter-clockwise
