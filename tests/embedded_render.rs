@@ -256,6 +256,12 @@ fn extrusions_match_openscad_twisted_scaled_and_partial() {
         ("extrude_twist_neg_one_slice", linear_extrude(6.0, false, -60.0, 1, [1.0, 1.0], vec![translate([1.0, 0.0, 0.0], vec![square([3.0, 1.0], false)])])),
         ("extrude_scaled", linear_extrude(5.0, false, 0.0, 1, [0.5, 1.5], vec![lshape()])),
         ("extrude_twist_scale_hole", linear_extrude(8.0, true, 45.0, 4, [0.6, 0.6], vec![translate([-3.0, -3.0, 0.0], vec![frame()])])),
+        ("extrude_scale_x_zero_wedge", linear_extrude(4.0, false, 0.0, 1, [0.0, 1.0], vec![square([2.0, 3.0], true)])),
+        ("extrude_mirrored_2d_profile", linear_extrude(2.0, false, 30.0, 3, [1.0, 1.0], vec![multmatrix(
+            [[-1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]],
+            vec![lshape()],
+        )])),
+        ("extrude_resized_2d", linear_extrude(1.0, false, 0.0, 1, [1.0, 1.0], vec![resize([10.0, 0.0, 0.0], [true; 3], vec![circle(2.0, 7)])])),
         ("extrude_scale_zero_cone", linear_extrude(6.0, false, 0.0, 1, [0.0, 0.0], vec![circle(3.0, 10)])),
         ("rotate_full_odd_fn5", rotate_extrude(360.0, 5, vec![translate([4.0, 0.0, 0.0], vec![square([1.0, 1.0], false)])])),
         ("rotate_full_torus", rotate_extrude(360.0, 12, vec![translate([5.0, 0.0, 0.0], vec![circle(1.5, 8)])])),
@@ -267,6 +273,18 @@ fn extrusions_match_openscad_twisted_scaled_and_partial() {
             rotate_extrude(360.0, 9, vec![multmatrix(rot_z_scale(20.0, [1.0, 2.0, 5.0]), vec![translate([4.0, 0.0, 7.0], vec![square([1.0, 1.0], false)])])]),
         ),
     ]);
+}
+
+#[test]
+fn an_l_profile_extruded_to_a_zero_y_scale_stays_printable_where_openscad_breaks() {
+    // OpenSCAD 2021.01 writes this with 3 boundary edges; the area shrinks linearly to 0, so
+    // the volume is area * height / 2 = 8 * 5 / 2.
+    let l = polygon(vec![[0.0, 0.0], [5.0, 0.0], [5.0, 1.0], [1.0, 1.0], [1.0, 4.0], [0.0, 4.0]], None);
+    let e = linear_extrude(5.0, false, 0.0, 2, [1.0, 0.0], vec![translate([-2.0, -2.0, 0.0], vec![l])]);
+    let b = build_detailed(&e.csg).unwrap();
+    assert!((b.volume - 20.0).abs() < 1e-4, "{}", b.volume);
+    let bb = b.mesh.bbox();
+    assert!((bb.max.z - 5.0).abs() < 1e-12 && (bb.min.x + 2.0).abs() < 1e-12);
 }
 
 #[test]
@@ -339,13 +357,23 @@ fn a_union_of_holders_and_a_ten_thousand_triangle_shell_builds_quickly() {
         holder(-25.0),
         holder(25.0),
         Csg::Cube { size: [60.0, 6.0, 6.0], center: true },
-        Csg::Mesh(Arc::new(shell)),
+        Csg::Mesh(Arc::new(shell.clone())),
     ]);
     let t = Instant::now();
     let b = build_detailed(&tree).unwrap();
     let dt = t.elapsed();
     eprintln!("holders + 10k-triangle shell: {} triangles, genus {}, {:?}", b.mesh.triangles.len(), b.genus, dt);
     assert_eq!(b.components, 1);
+    // The same shell as an OpenSCAD polyhedron (clockwise faces), moved so it overlaps again.
+    let points = shell.vertices.iter().map(|p| [p.x, p.y + 5.0, p.z]).collect();
+    let faces = shell.triangles.iter().map(|t| vec![t[2] as usize, t[1] as usize, t[0] as usize]).collect();
+    let tree = Csg::Union(vec![tree, Csg::Polyhedron { points, faces }]);
+    let t = Instant::now();
+    let b = build_detailed(&tree).unwrap();
+    let dt2 = t.elapsed();
+    eprintln!("... plus the shell again as a 10k-face polyhedron: {} triangles, {:?}", b.mesh.triangles.len(), dt2);
+    assert_eq!(b.components, 1);
+    assert!(dt2 < Duration::from_secs(3), "took {dt2:?}");
     // Generous for the shared, unoptimised test build; release builds take a fraction of it.
     assert!(dt < Duration::from_secs(3), "took {dt:?}");
 }

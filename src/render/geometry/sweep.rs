@@ -10,6 +10,9 @@ use crate::manifold::{triangulate, Section, Solid};
 use crate::mesh::Mesh;
 use nalgebra::Point3;
 
+/// Stand-in for a zero top scale on one axis (see [`linear_extrude`]).
+const ZERO_SCALE: f64 = 1e-6;
+
 /// Parameters of `linear_extrude` (see [`crate::render::csg::Csg::LinearExtrude`]).
 pub(super) struct LinearParams {
     pub height: f64,
@@ -101,19 +104,25 @@ pub(super) fn linear_extrude(section: &Section, lp: &LinearParams) -> Result<Sol
             reason: format!("scale {:?} must not be negative", lp.scale),
         });
     }
-    if lp.scale[0] == 0.0 || lp.scale[1] == 0.0 {
-        // The top collapses to a point or segment: manifold's extrude builds that apex cleanly.
-        let s = section.extrude(lp.height, slices as u32, -lp.twist_deg, lp.scale).map_err(mf(NODE))?;
-        return s.translate([0.0, 0.0, z0]).map_err(mf(NODE));
-    }
+    let scale = match lp.scale {
+        [x, y] if x == 0.0 && y == 0.0 => {
+            // The top collapses to a point: manifold's extrude builds that apex cleanly.
+            let s = section.extrude(lp.height, slices as u32, -lp.twist_deg, lp.scale).map_err(mf(NODE))?;
+            return s.translate([0.0, 0.0, z0]).map_err(mf(NODE));
+        }
+        // A top collapsed to a segment would fold the surface onto itself (edges shared by
+        // 3+ faces); a top one millionth wide keeps it a manifold, changing the volume by
+        // about 1e-6 of itself.
+        [x, y] => [if x == 0.0 { ZERO_SCALE } else { x }, if y == 0.0 { ZERO_SCALE } else { y }],
+    };
     let p = profile(section, NODE)?;
     let mut vertices = Vec::with_capacity(p.points * (slices + 1));
     for k in 0..=slices {
         let t = k as f64 / slices as f64;
         let rot = -lp.twist_deg * t;
         let (c, s) = (cosd(rot), sind(rot));
-        let sx = 1.0 + (lp.scale[0] - 1.0) * t;
-        let sy = 1.0 + (lp.scale[1] - 1.0) * t;
+        let sx = 1.0 + (scale[0] - 1.0) * t;
+        let sy = 1.0 + (scale[1] - 1.0) * t;
         let z = z0 + lp.height * t;
         for q in p.outlines.iter().flatten() {
             let (x, y) = (c * q[0] - s * q[1], s * q[0] + c * q[1]);
