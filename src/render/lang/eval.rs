@@ -1,0 +1,864 @@
+//! The evaluator: statements to [`Csg`] nodes, expressions to [`Value`]s, with OpenSCAD's
+//! scoping (assignments hoisted per scope, last value at the position of the first; lexical
+//! variables; dynamic `$` variables; `use` importing only functions and modules; `include`
+//! spliced textually).
+
+use super::ast::*;
+use super::builtins;
+use super::error::{Loc, ScadError};
+use super::modules;
+use super::parser::parse_file;
+use super::rng::Mt19937;
+pub use super::scope::Env;
+use super::scope::{enclosing_children, lookup_function, lookup_module, lookup_var, ChildrenCtx, Frame};
+use super::value::{binary, negate, Closure, Value};
+use crate::render::csg::Csg;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Deepest nesting of user function/module calls before evaluation stops with an error.
+const MAX_DEPTH: usize = 5000;
+/// Most iterations of a C-style list-comprehension `for`.
+const MAX_LOOP: usize = 10_000_000;
+
+/// Evaluated call arguments: `(name, value)` in call order.
+pub struct Args {
+    /// The arguments.
+    pub items: Vec<(Option<String>, Value)>,
+}
+
+impl Args {
+    /// The argument named `name`, or else the `pos`-th positional one.
+    pub fn get(&self, name: &str, pos: Option<usize>) -> Option<&Value> {
+        if let Some((_, v)) = self.items.iter().rev().find(|(n, _)| n.as_deref() == Some(name)) {
+            return Some(v);
+        }
+        self.positional().nth(pos?)
+    }
+
+    /// Like [`Args::get`] but `undef` counts as absent.
+    pub fn defined(&self, name: &str, pos: Option<usize>) -> Option<&Value> {
+        self.get(name, pos).filter(|v| !matches!(v, Value::Undef))
+    }
+
+    /// The unnamed arguments.
+    pub fn positional(&self) -> impl Iterator<Item = &Value> {
+        self.items.iter().filter(|(n, _)| n.is_none()).map(|(_, v)| v)
+    }
+}
+
+/// Evaluation state for one run: output streams, loaded libraries, the root scope.
+pub struct Evaluator {
+    /// `ECHO: ...` lines in order.
+    pub echoes: Vec<String>,
+    /// `WARNING: ...` / `DEPRECATED: ...` lines in order.
+    pub warnings: Vec<String>,
+    libs: HashMap<PathBuf, Env>,
+    loading: Vec<PathBuf>,
+    root: Env,
+    depth: usize,
+    /// Generator for `rands` without a seed (seeded, so runs repeat).
+    pub rng: Mt19937,
+    root_override: Option<Csg>,
+}
+
+enum Tail {
+    Done(Value),
+    Again(Args),
+}
+
+fn group(mut items: Vec<Csg>) -> Csg {
+    items.retain(|c| *c != Csg::Empty);
+    match items.len() {
+        0 => Csg::Empty,
+        1 => items.pop().unwrap_or(Csg::Empty),
+        _ => Csg::Union(items),
+    }
+}
+
+fn is_instantiation(s: &Stmt) -> bool {
+    matches!(s.kind, StmtKind::Instantiate { .. } | StmtKind::If { .. } | StmtKind::Block(_))
+}
+
+fn needs_frame(stmts: &[Stmt]) -> bool {
+    stmts.iter().any(|s| matches!(s.kind, StmtKind::Assign(..) | StmtKind::Function(_) | StmtKind::Module(_)))
+}
+
+impl Default for Evaluator {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Evaluator {
+    /// A fresh evaluator with OpenSCAD's built-in variables (`$fn = 0`, `$fa = 12`, `$fs = 2`,
+    /// `$preview = false`, `$t = 0`, `PI`).
+    pub fn new() -> Evaluator {
+        let root = Frame::new(None, None);
+        root.set("$fn", Value::Number(0.0));
+        root.set("$fa", Value::Number(12.0));
+        root.set("$fs", Value::Number(2.0));
+        root.set("$preview", Value::Bool(false));
+        root.set("$t", Value::Number(0.0));
+        root.set("$children", Value::Number(0.0));
+        root.set("PI", Value::Number(std::f64::consts::PI));
+        Evaluator {
+            echoes: Vec::new(),
+            warnings: Vec::new(),
+            libs: HashMap::new(),
+            loading: Vec::new(),
+            root: Arc::new(root),
+            depth: 0,
+            rng: Mt19937::new(5489),
+            root_override: None,
+        }
+    }
+
+    /// Records a warning in OpenSCAD's style (`WARNING: ... in file a.scad, line 3`).
+    pub fn warn(&mut self, message: impl AsRef<str>, loc: &Loc) {
+        self.warnings.push(format!("WARNING: {} in file {}, line {}", message.as_ref(), loc.file.display(), loc.line));
+    }
+
+    /// Records a `DEPRECATED: ...` line (collected with the warnings).
+    pub fn deprecated_warning(&mut self, message: &str, loc: &Loc) {
+        self.warnings.push(format!("DEPRECATED: {} in file {}, line {}", message, loc.file.display(), loc.line));
+    }
+
+    // ------------------------------------------------------------------ files
+
+    /// Parses `text` as file `path` and splices its `include`s.
+    pub fn parse_source(&mut self, text: &str, path: &Path) -> Result<Vec<Stmt>, ScadError> {
+        let stmts = parse_file(text, &Arc::new(path.to_path_buf()))?;
+        self.resolve_includes(stmts, 0)
+    }
+
+    fn resolve_path(&self, rel: &str, loc: &Loc) -> PathBuf {
+        let base = loc.file.parent().map(Path::to_path_buf).unwrap_or_default();
+        let direct = base.join(rel);
+        if direct.exists() {
+            return direct;
+        }
+        if let Some(paths) = std::env::var_os("OPENSCADPATH") {
+            for dir in std::env::split_paths(&paths) {
+                let p = dir.join(rel);
+                if p.exists() {
+                    return p;
+                }
+            }
+        }
+        direct
+    }
+
+    fn read(&self, path: &Path, from: Option<&Loc>) -> Result<String, ScadError> {
+        std::fs::read_to_string(path).map_err(|source| ScadError::Io { path: path.to_path_buf(), from: from.cloned(), source })
+    }
+
+    fn resolve_includes(&mut self, stmts: Vec<Stmt>, depth: usize) -> Result<Vec<Stmt>, ScadError> {
+        let mut out = Vec::with_capacity(stmts.len());
+        for s in stmts {
+            let Stmt { kind, loc } = s;
+            let kind = match kind {
+                StmtKind::Include(rel) => {
+                    if depth > 64 {
+                        return Err(ScadError::Eval { loc, message: format!("include <{rel}> nests more than 64 levels (an include cycle?)") });
+                    }
+                    let path = self.resolve_path(&rel, &loc);
+                    let text = self.read(&path, Some(&loc))?;
+                    let inner = parse_file(&text, &Arc::new(path))?;
+                    out.extend(self.resolve_includes(inner, depth + 1)?);
+                    continue;
+                }
+                StmtKind::Module(m) => {
+                    let body = self.resolve_includes(m.body.as_ref().clone(), depth)?;
+                    StmtKind::Module(Arc::new(ModuleDef { name: m.name.clone(), params: m.params.clone(), body: Arc::new(body) }))
+                }
+                StmtKind::Instantiate { name, args, children, modifier, first_arg_text } => StmtKind::Instantiate {
+                    name,
+                    args,
+                    children: Arc::new(self.resolve_includes(children.as_ref().clone(), depth)?),
+                    modifier,
+                    first_arg_text,
+                },
+                StmtKind::If { cond, then, otherwise, modifier } => StmtKind::If {
+                    cond,
+                    then: Arc::new(self.resolve_includes(then.as_ref().clone(), depth)?),
+                    otherwise: Arc::new(self.resolve_includes(otherwise.as_ref().clone(), depth)?),
+                    modifier,
+                },
+                StmtKind::Block(b) => StmtKind::Block(Arc::new(self.resolve_includes(b.as_ref().clone(), depth)?)),
+                other => other,
+            };
+            out.push(Stmt { kind, loc });
+        }
+        Ok(out)
+    }
+
+    /// Builds the top-level scope of a file: definitions, `use`d libraries, assignments
+    /// (plus `extra` assignments appended after the file's own, as `-D` does).
+    pub fn file_scope(&mut self, stmts: &[Stmt], extra: &[(String, Expr)]) -> Result<Env, ScadError> {
+        let mut f = Frame::new(Some(self.root.clone()), None);
+        f.hoist(stmts);
+        for s in stmts {
+            if let StmtKind::Use(rel) = &s.kind {
+                if let Some(lib) = self.library(rel, &s.loc)? {
+                    f.uses.push(lib);
+                }
+            }
+        }
+        let env = Arc::new(f);
+        self.assign_all(stmts, &env, extra)?;
+        Ok(env)
+    }
+
+    fn library(&mut self, rel: &str, loc: &Loc) -> Result<Option<Env>, ScadError> {
+        let path = self.resolve_path(rel, loc);
+        let key = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        if let Some(env) = self.libs.get(&key) {
+            return Ok(Some(env.clone()));
+        }
+        if self.loading.contains(&key) {
+            return Ok(None);
+        }
+        let text = self.read(&path, Some(loc))?;
+        self.loading.push(key.clone());
+        let result = self.parse_source(&text, &path).and_then(|stmts| self.file_scope(&stmts, &[]));
+        self.loading.pop();
+        let env = result?;
+        self.libs.insert(key, env.clone());
+        Ok(Some(env))
+    }
+
+    /// Evaluates a whole file: scope, then every top-level instantiation; `!` picks the root.
+    pub fn run(&mut self, stmts: &[Stmt], extra: &[(String, Expr)]) -> Result<Csg, ScadError> {
+        let env = self.file_scope(stmts, extra)?;
+        let items = self.eval_body(stmts, &env)?;
+        Ok(self.root_override.take().unwrap_or_else(|| group(items)))
+    }
+
+    // ------------------------------------------------------------------ scopes
+
+    /// Evaluates the assignments of a statement list into `env` in OpenSCAD's order.
+    fn assign_all(&mut self, stmts: &[Stmt], env: &Env, extra: &[(String, Expr)]) -> Result<(), ScadError> {
+        let mut order: Vec<(&str, &Expr, &Loc)> = Vec::new();
+        let mut index: HashMap<&str, usize> = HashMap::new();
+        for s in stmts {
+            if let StmtKind::Assign(name, e) = &s.kind {
+                match index.get(name.as_str()) {
+                    Some(&i) => {
+                        let first = order[i].2.clone();
+                        if *first.file == *s.loc.file {
+                            self.warn(format!("{name} was assigned on line {} but was overwritten", first.line), &s.loc);
+                        }
+                        order[i].1 = e;
+                    }
+                    None => {
+                        index.insert(name, order.len());
+                        order.push((name, e, &s.loc));
+                    }
+                }
+            }
+        }
+        for (name, e) in extra {
+            match index.get(name.as_str()) {
+                Some(&i) => order[i].1 = e,
+                None => {
+                    index.insert(name, order.len());
+                    order.push((name, e, &e.loc));
+                }
+            }
+        }
+        for (name, e, _) in order {
+            let v = self.eval(e, env)?;
+            env.set(name, v);
+        }
+        Ok(())
+    }
+
+    /// The scope for a statement list (a new frame only when it defines something or the
+    /// dynamic parent differs).
+    fn body_scope(&mut self, stmts: &[Stmt], parent: &Env, dynamic: Option<&Env>) -> Result<Env, ScadError> {
+        if dynamic.is_none() && !needs_frame(stmts) {
+            return Ok(parent.clone());
+        }
+        let mut f = Frame::new(Some(parent.clone()), dynamic.cloned());
+        f.hoist(stmts);
+        let env = Arc::new(f);
+        self.assign_all(stmts, &env, &[])?;
+        Ok(env)
+    }
+
+    /// One node per instantiation of `stmts` (assignments must already be in `env`).
+    fn eval_body(&mut self, stmts: &[Stmt], env: &Env) -> Result<Vec<Csg>, ScadError> {
+        let mut out = Vec::new();
+        for s in stmts {
+            if is_instantiation(s) {
+                out.push(self.instantiate(s, env)?);
+            }
+        }
+        Ok(out)
+    }
+
+    fn scoped_group(&mut self, stmts: &[Stmt], parent: &Env, dynamic: Option<&Env>) -> Result<Vec<Csg>, ScadError> {
+        let env = self.body_scope(stmts, parent, dynamic)?;
+        self.eval_body(stmts, &env)
+    }
+
+    // ------------------------------------------------------------------ statements
+
+    fn instantiate(&mut self, s: &Stmt, env: &Env) -> Result<Csg, ScadError> {
+        let (csg, modifier) = match &s.kind {
+            StmtKind::If { cond, then, otherwise, modifier } => {
+                if matches!(modifier, Modifier::Disable | Modifier::Background) {
+                    return Ok(Csg::Empty);
+                }
+                let branch = if self.eval(cond, env)?.truthy() { then } else { otherwise };
+                (group(self.scoped_group(branch, env, None)?), *modifier)
+            }
+            StmtKind::Block(b) => (group(self.scoped_group(b, env, None)?), Modifier::None),
+            StmtKind::Instantiate { name, args, children, modifier, first_arg_text } => {
+                if matches!(modifier, Modifier::Disable | Modifier::Background) {
+                    return Ok(Csg::Empty);
+                }
+                (self.call_module(name, args, children, env, &s.loc, first_arg_text)?, *modifier)
+            }
+            _ => return Ok(Csg::Empty),
+        };
+        if modifier == Modifier::Root && self.root_override.is_none() {
+            self.root_override = Some(csg.clone());
+        }
+        Ok(csg)
+    }
+
+    fn eval_args(&mut self, args: &[Arg], env: &Env) -> Result<Args, ScadError> {
+        let mut items = Vec::with_capacity(args.len());
+        for a in args {
+            items.push((a.name.clone(), self.eval(&a.expr, env)?));
+        }
+        Ok(Args { items })
+    }
+
+    fn call_module(
+        &mut self,
+        name: &str,
+        args: &[Arg],
+        children: &Arc<Vec<Stmt>>,
+        env: &Env,
+        loc: &Loc,
+        first_arg_text: &str,
+    ) -> Result<Csg, ScadError> {
+        match name {
+            "for" | "intersection_for" => {
+                let mut out = Vec::new();
+                self.for_module(args, 0, env, children, &mut out, loc)?;
+                return Ok(if name == "for" {
+                    group(out)
+                } else {
+                    out.retain(|c| *c != Csg::Empty);
+                    match out.len() {
+                        0 => Csg::Empty,
+                        1 => out.pop().unwrap_or(Csg::Empty),
+                        _ => Csg::Intersection(out),
+                    }
+                });
+            }
+            "let" => {
+                let frame = self.let_frame(args, env, loc)?;
+                return Ok(group(self.scoped_group(children, &frame, None)?));
+            }
+            "echo" => {
+                let a = self.eval_args(args, env)?;
+                self.echo(&a);
+                return Ok(group(self.scoped_group(children, env, None)?));
+            }
+            "assert" => {
+                let a = self.eval_args(args, env)?;
+                self.check_assert(&a, first_arg_text, loc)?;
+                return Ok(group(self.scoped_group(children, env, None)?));
+            }
+            "children" => {
+                let a = self.eval_args(args, env)?;
+                return self.children(&a, env, loc);
+            }
+            _ => {}
+        }
+        if let Some((def, def_env)) = lookup_module(env, name) {
+            let a = self.eval_args(args, env)?;
+            return self.call_user_module(&def, &def_env, a, children, env, loc);
+        }
+        if modules::UNSUPPORTED.contains(&name) {
+            return Err(ScadError::Unsupported { feature: format!("{name}()"), loc: loc.clone() });
+        }
+        if !modules::is_builtin(name) {
+            self.warn(format!("Ignoring unknown module '{name}'"), loc);
+            return Ok(Csg::Empty);
+        }
+        let a = self.eval_args(args, env)?;
+        // `$` arguments of a built-in reach its children dynamically.
+        let call_env = if a.items.iter().any(|(n, _)| n.as_deref().is_some_and(|n| n.starts_with('$'))) {
+            let f = Frame::new(Some(env.clone()), None);
+            for (n, v) in &a.items {
+                if let Some(n) = n.as_deref().filter(|n| n.starts_with('$')) {
+                    f.set(n, v.clone());
+                }
+            }
+            Arc::new(f)
+        } else {
+            env.clone()
+        };
+        let kids = if modules::takes_children(name) {
+            let scope = self.body_scope(children, &call_env, None)?;
+            let mut kids = Vec::new();
+            for s in children.iter().filter(|s| is_instantiation(s)) {
+                kids.push(self.instantiate(s, &scope)?);
+            }
+            kids
+        } else {
+            if children.iter().any(is_instantiation) {
+                self.warn(format!("module {name}() does not support child modules"), loc);
+            }
+            Vec::new()
+        };
+        modules::build(self, name, &a, &call_env, kids, loc)
+    }
+
+    fn for_module(
+        &mut self,
+        args: &[Arg],
+        k: usize,
+        env: &Env,
+        children: &Arc<Vec<Stmt>>,
+        out: &mut Vec<Csg>,
+        loc: &Loc,
+    ) -> Result<(), ScadError> {
+        let Some(arg) = args.get(k) else {
+            if k > 0 {
+                out.push(group(self.scoped_group(children, env, None)?));
+            }
+            return Ok(());
+        };
+        let seq = self.eval(&arg.expr, env)?;
+        let Some(var) = &arg.name else {
+            self.warn("for() needs a loop variable: for (i = [0 : 3])", loc);
+            return Ok(());
+        };
+        for item in self.items_of(&seq) {
+            let f = Frame::new(Some(env.clone()), None);
+            f.set(var, item);
+            self.for_module(args, k + 1, &Arc::new(f), children, out, loc)?;
+        }
+        Ok(())
+    }
+
+    fn items_of(&self, v: &Value) -> Vec<Value> {
+        v.iter_items()
+    }
+
+    fn let_frame(&mut self, args: &[Arg], env: &Env, loc: &Loc) -> Result<Env, ScadError> {
+        let f = Arc::new(Frame::new(Some(env.clone()), None));
+        for a in args {
+            let v = self.eval(&a.expr, &f)?;
+            match &a.name {
+                Some(n) => f.set(n, v),
+                None => self.warn("let() arguments must be assignments (name = value)", loc),
+            }
+        }
+        Ok(f)
+    }
+
+    fn echo(&mut self, a: &Args) {
+        let parts: Vec<String> = a
+            .items
+            .iter()
+            .map(|(n, v)| match n {
+                Some(n) => format!("{n} = {}", v.to_echo_string()),
+                None => v.to_echo_string(),
+            })
+            .collect();
+        self.echoes.push(format!("ECHO: {}", parts.join(", ")));
+    }
+
+    fn check_assert(&mut self, a: &Args, text: &str, loc: &Loc) -> Result<(), ScadError> {
+        let cond = a.get("condition", Some(0)).cloned().unwrap_or(Value::Undef);
+        if cond.truthy() {
+            return Ok(());
+        }
+        let message = a.get("message", Some(1)).map(|m| m.to_echo_string());
+        Err(ScadError::Assertion { condition: text.to_string(), message, loc: loc.clone() })
+    }
+
+    fn children(&mut self, a: &Args, env: &Env, loc: &Loc) -> Result<Csg, ScadError> {
+        let Some((ctx, _)) = enclosing_children(env) else {
+            return Ok(Csg::Empty);
+        };
+        let (stmts, caller) = (ctx.stmts.clone(), ctx.env.clone());
+        let insts: Vec<&Stmt> = stmts.iter().filter(|s| is_instantiation(s)).collect();
+        let scope = self.body_scope(&stmts, &caller, Some(env))?;
+        let selected: Vec<usize> = match a.positional().next() {
+            None => (0..insts.len()).collect(),
+            Some(Value::Number(i)) => vec![*i as isize as usize],
+            Some(v @ (Value::Vector(_) | Value::Range { .. })) => {
+                v.iter_items().iter().filter_map(|x| x.as_f64()).map(|x| x as isize as usize).collect()
+            }
+            Some(v) => {
+                self.warn(format!("children() index must be a number, vector or range, not {}", v.type_name()), loc);
+                Vec::new()
+            }
+        };
+        let mut out = Vec::new();
+        for i in selected {
+            match insts.get(i) {
+                Some(s) => out.push(self.instantiate(s, &scope)?),
+                None => self.warn(format!("Children index ({i}) out of bounds ({} children)", insts.len()), loc),
+            }
+        }
+        Ok(group(out))
+    }
+
+    fn enter(&mut self, name: &str, loc: &Loc) -> Result<(), ScadError> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            self.depth = 0;
+            return Err(ScadError::Eval {
+                loc: loc.clone(),
+                message: format!("Recursion detected calling '{name}' (more than {MAX_DEPTH} nested calls); add a stop condition"),
+            });
+        }
+        Ok(())
+    }
+
+    fn bind_params(&mut self, params: &[Param], args: Args, frame: &Env, what: &str, loc: &Loc) -> Result<(), ScadError> {
+        let mut positional = Vec::new();
+        let mut named: Vec<(String, Value)> = Vec::new();
+        for (n, v) in args.items {
+            match n {
+                None => positional.push(v),
+                Some(n) => named.push((n, v)),
+            }
+        }
+        for (n, v) in &named {
+            if n.starts_with('$') {
+                frame.set(n, v.clone());
+            } else if !params.iter().any(|p| &p.name == n) {
+                self.warn(format!("variable {n} not specified as parameter of {what}"), loc);
+            }
+        }
+        let mut positional = positional.into_iter();
+        for p in params {
+            let given = named.iter().rev().find(|(n, _)| *n == p.name).map(|(_, v)| v.clone());
+            let pos = positional.next();
+            let v = match (given, pos) {
+                (Some(v), _) => v,
+                (None, Some(v)) => v,
+                (None, None) => match &p.default {
+                    Some(e) => self.eval(e, frame)?,
+                    None => Value::Undef,
+                },
+            };
+            frame.set(&p.name, v);
+        }
+        Ok(())
+    }
+
+    fn call_user_module(
+        &mut self,
+        def: &Arc<ModuleDef>,
+        def_env: &Env,
+        args: Args,
+        children: &Arc<Vec<Stmt>>,
+        caller: &Env,
+        loc: &Loc,
+    ) -> Result<Csg, ScadError> {
+        self.enter(&def.name, loc)?;
+        let mut f = Frame::new(Some(def_env.clone()), Some(caller.clone()));
+        f.hoist(&def.body);
+        f.children = Some(ChildrenCtx { stmts: children.clone(), env: caller.clone() });
+        let frame = Arc::new(f);
+        let n_children = children.iter().filter(|s| is_instantiation(s)).count();
+        frame.set("$children", Value::Number(n_children as f64));
+        let what = format!("module {}", def.name);
+        let result = self
+            .bind_params(&def.params, args, &frame, &what, loc)
+            .and_then(|_| self.assign_all(&def.body, &frame, &[]))
+            .and_then(|_| self.eval_body(&def.body, &frame));
+        self.depth = self.depth.saturating_sub(1);
+        Ok(group(result?))
+    }
+
+    // ------------------------------------------------------------------ expressions
+
+    /// Evaluates an expression in `env`.
+    pub fn eval(&mut self, e: &Expr, env: &Env) -> Result<Value, ScadError> {
+        Ok(match &e.kind {
+            ExprKind::Const(v) => v.clone(),
+            ExprKind::Var(name) => match lookup_var(env, name) {
+                Some(v) => v,
+                None => {
+                    self.warn(format!("Ignoring unknown variable '{name}'"), &e.loc);
+                    Value::Undef
+                }
+            },
+            ExprKind::Range(a, s, b) => {
+                let start = self.eval(a, env)?;
+                let step = match s {
+                    Some(s) => Some(self.eval(s, env)?),
+                    None => None,
+                };
+                let end = self.eval(b, env)?;
+                match (start.as_f64(), step.as_ref().map_or(Some(1.0), |s| s.as_f64()), end.as_f64()) {
+                    (Some(mut start), Some(step), Some(mut end)) => {
+                        if s.is_none() && start > end {
+                            self.deprecated_warning(
+                                "Using ranges of the form [begin:end] with begin value greater than the end value is deprecated",
+                                &e.loc,
+                            );
+                            std::mem::swap(&mut start, &mut end);
+                        }
+                        Value::Range { start, step, end }
+                    }
+                    _ => Value::Undef,
+                }
+            }
+            ExprKind::Vector(items) => {
+                let mut out = Vec::with_capacity(items.len());
+                for it in items {
+                    self.eval_lc(it, env, &mut out)?;
+                }
+                Value::list(out)
+            }
+            ExprKind::Unary(op, x) => {
+                let v = self.eval(x, env)?;
+                match op {
+                    UnOp::Neg => negate(&v),
+                    UnOp::Plus => match v {
+                        Value::Number(_) | Value::Vector(_) => v,
+                        _ => Value::Undef,
+                    },
+                    UnOp::Not => Value::Bool(!v.truthy()),
+                }
+            }
+            ExprKind::Binary(BinOp::And, a, b) => Value::Bool(self.eval(a, env)?.truthy() && self.eval(b, env)?.truthy()),
+            ExprKind::Binary(BinOp::Or, a, b) => Value::Bool(self.eval(a, env)?.truthy() || self.eval(b, env)?.truthy()),
+            ExprKind::Binary(op, a, b) => {
+                let x = self.eval(a, env)?;
+                let y = self.eval(b, env)?;
+                binary(*op, &x, &y)
+            }
+            ExprKind::Ternary(c, a, b) => {
+                if self.eval(c, env)?.truthy() {
+                    self.eval(a, env)?
+                } else {
+                    self.eval(b, env)?
+                }
+            }
+            ExprKind::Call(callee, args) => self.call(callee, args, env, &e.loc)?,
+            ExprKind::Index(v, i) => {
+                let v = self.eval(v, env)?;
+                let i = self.eval(i, env)?;
+                v.index(&i)
+            }
+            ExprKind::Member(v, m) => {
+                let v = self.eval(v, env)?;
+                match m.as_str() {
+                    "x" => v.index(&Value::Number(0.0)),
+                    "y" => v.index(&Value::Number(1.0)),
+                    "z" => v.index(&Value::Number(2.0)),
+                    _ => Value::Undef,
+                }
+            }
+            ExprKind::Let(args, body) => {
+                let f = self.let_frame(args, env, &e.loc)?;
+                self.eval(body, &f)?
+            }
+            ExprKind::FunctionLiteral(def) => Value::Function(Arc::new(Closure { def: def.clone(), env: env.clone() })),
+            ExprKind::Assert(args, body, text) => {
+                let a = self.eval_args(args, env)?;
+                self.check_assert(&a, text, &e.loc)?;
+                match body {
+                    Some(b) => self.eval(b, env)?,
+                    None => Value::Undef,
+                }
+            }
+            ExprKind::Echo(args, body) => {
+                let a = self.eval_args(args, env)?;
+                self.echo(&a);
+                match body {
+                    Some(b) => self.eval(b, env)?,
+                    None => Value::Undef,
+                }
+            }
+            ExprKind::LcFor(..) | ExprKind::LcForC(..) | ExprKind::LcIf(..) | ExprKind::LcEach(..) => {
+                let mut out = Vec::new();
+                self.eval_lc(e, env, &mut out)?;
+                Value::list(out)
+            }
+        })
+    }
+
+    /// Appends what a vector element (or list-comprehension element) produces to `out`.
+    fn eval_lc(&mut self, e: &Expr, env: &Env, out: &mut Vec<Value>) -> Result<(), ScadError> {
+        match &e.kind {
+            ExprKind::LcFor(args, body) => self.lc_for(args, 0, env, body, out),
+            ExprKind::LcForC(init, cond, update, body) => {
+                let mut frame = self.let_frame(init, env, &e.loc)?;
+                let mut n = 0usize;
+                while self.eval(cond, &frame)?.truthy() {
+                    self.eval_lc(body, &frame, out)?;
+                    let next = Arc::new(Frame::new(Some(env.clone()), None));
+                    for a in update {
+                        let v = self.eval(&a.expr, &frame)?;
+                        if let Some(n) = &a.name {
+                            next.set(n, v);
+                        }
+                    }
+                    // Variables not updated keep their values.
+                    for a in init {
+                        if let Some(n) = &a.name {
+                            if next.get_local(n).is_none() {
+                                next.set(n, frame.get_local(n).unwrap_or_default());
+                            }
+                        }
+                    }
+                    frame = next;
+                    n += 1;
+                    if n > MAX_LOOP {
+                        return Err(ScadError::Eval {
+                            loc: e.loc.clone(),
+                            message: format!("for (;;) comprehension ran more than {MAX_LOOP} times; check its condition"),
+                        });
+                    }
+                }
+                Ok(())
+            }
+            ExprKind::LcIf(c, a, b) => {
+                if self.eval(c, env)?.truthy() {
+                    self.eval_lc(a, env, out)
+                } else if let Some(b) = b {
+                    self.eval_lc(b, env, out)
+                } else {
+                    Ok(())
+                }
+            }
+            ExprKind::LcEach(body) => {
+                let mut tmp = Vec::new();
+                self.eval_lc(body, env, &mut tmp)?;
+                for v in tmp {
+                    out.extend(v.iter_items());
+                }
+                Ok(())
+            }
+            ExprKind::Let(args, body) => {
+                let f = self.let_frame(args, env, &e.loc)?;
+                self.eval_lc(body, &f, out)
+            }
+            _ => {
+                out.push(self.eval(e, env)?);
+                Ok(())
+            }
+        }
+    }
+
+    fn lc_for(&mut self, args: &[Arg], k: usize, env: &Env, body: &Expr, out: &mut Vec<Value>) -> Result<(), ScadError> {
+        let Some(arg) = args.get(k) else {
+            return self.eval_lc(body, env, out);
+        };
+        let seq = self.eval(&arg.expr, env)?;
+        let name = arg.name.clone().unwrap_or_default();
+        if let Value::Range { .. } = seq {
+            for x in seq.range_values() {
+                let f = Frame::new(Some(env.clone()), None);
+                f.set(&name, Value::Number(x));
+                self.lc_for(args, k + 1, &Arc::new(f), body, out)?;
+            }
+            return Ok(());
+        }
+        for item in seq.iter_items() {
+            let f = Frame::new(Some(env.clone()), None);
+            f.set(&name, item);
+            self.lc_for(args, k + 1, &Arc::new(f), body, out)?;
+        }
+        Ok(())
+    }
+
+    fn call(&mut self, callee: &Expr, args: &[Arg], env: &Env, loc: &Loc) -> Result<Value, ScadError> {
+        if let ExprKind::Var(name) = &callee.kind {
+            if let Some((def, def_env)) = lookup_function(env, name) {
+                let a = self.eval_args(args, env)?;
+                return self.call_function(&def, &def_env, a, env, loc);
+            }
+            if let Some(Value::Function(c)) = lookup_var(env, name) {
+                let a = self.eval_args(args, env)?;
+                return self.call_function(&c.def, &c.env, a, env, loc);
+            }
+            if builtins::UNSUPPORTED.contains(&name.as_str()) {
+                return Err(ScadError::Unsupported { feature: format!("{name}()"), loc: loc.clone() });
+            }
+            if builtins::is_builtin(name) {
+                let a = self.eval_args(args, env)?;
+                return Ok(builtins::call(self, name, &a, loc));
+            }
+            self.warn(format!("Ignoring unknown function '{name}'"), loc);
+            return Ok(Value::Undef);
+        }
+        match self.eval(callee, env)? {
+            Value::Function(c) => {
+                let a = self.eval_args(args, env)?;
+                self.call_function(&c.def, &c.env, a, env, loc)
+            }
+            other => {
+                self.warn(format!("Can't call a {} as a function", other.type_name()), loc);
+                Ok(Value::Undef)
+            }
+        }
+    }
+
+    fn call_function(&mut self, def: &Arc<FunctionDef>, def_env: &Env, args: Args, caller: &Env, loc: &Loc) -> Result<Value, ScadError> {
+        self.enter(&def.name, loc)?;
+        let what = format!("function {}", def.name);
+        let mut args = args;
+        let result = loop {
+            let frame = Arc::new(Frame::new(Some(def_env.clone()), Some(caller.clone())));
+            if let Err(e) = self.bind_params(&def.params, args, &frame, &what, loc) {
+                break Err(e);
+            }
+            match self.eval_tail(&def.body, &frame, def, def_env) {
+                Ok(Tail::Done(v)) => break Ok(v),
+                Ok(Tail::Again(a)) => args = a,
+                Err(e) => break Err(e),
+            }
+        };
+        self.depth = self.depth.saturating_sub(1);
+        result
+    }
+
+    /// Evaluates a function body, turning a self-call in tail position into a loop.
+    fn eval_tail(&mut self, e: &Expr, env: &Env, def: &Arc<FunctionDef>, def_env: &Env) -> Result<Tail, ScadError> {
+        match &e.kind {
+            ExprKind::Ternary(c, a, b) => {
+                let branch = if self.eval(c, env)?.truthy() { a } else { b };
+                self.eval_tail(branch, env, def, def_env)
+            }
+            ExprKind::Let(args, body) => {
+                let f = self.let_frame(args, env, &e.loc)?;
+                self.eval_tail(body, &f, def, def_env)
+            }
+            ExprKind::Call(callee, args) => {
+                if let ExprKind::Var(name) = &callee.kind {
+                    if let Some((d, de)) = lookup_function(env, name) {
+                        if Arc::ptr_eq(&d, def) && Arc::ptr_eq(&de, def_env) {
+                            return Ok(Tail::Again(self.eval_args(args, env)?));
+                        }
+                    }
+                }
+                Ok(Tail::Done(self.eval(e, env)?))
+            }
+            _ => Ok(Tail::Done(self.eval(e, env)?)),
+        }
+    }
+
+    /// `$fn`, `$fa`, `$fs` as seen from `env`.
+    pub fn fragment_vars(&self, env: &Env) -> (f64, f64, f64) {
+        let get = |n: &str, d: f64| lookup_var(env, n).and_then(|v| v.as_f64()).unwrap_or(d);
+        (get("$fn", 0.0), get("$fa", 12.0), get("$fs", 2.0))
+    }
+}
