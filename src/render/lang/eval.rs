@@ -77,6 +77,25 @@ fn group(mut items: Vec<Csg>) -> Csg {
     }
 }
 
+fn op_symbol(op: BinOp) -> &'static str {
+    match op {
+        BinOp::Add => "+",
+        BinOp::Sub => "-",
+        BinOp::Mul => "*",
+        BinOp::Div => "/",
+        BinOp::Mod => "%",
+        BinOp::Pow => "^",
+        BinOp::Lt => "<",
+        BinOp::Le => "<=",
+        BinOp::Gt => ">",
+        BinOp::Ge => ">=",
+        BinOp::Eq => "==",
+        BinOp::Ne => "!=",
+        BinOp::And => "&&",
+        BinOp::Or => "||",
+    }
+}
+
 fn is_instantiation(s: &Stmt) -> bool {
     matches!(s.kind, StmtKind::Instantiate { .. } | StmtKind::If { .. } | StmtKind::Block(_))
 }
@@ -642,7 +661,11 @@ impl Evaluator {
             ExprKind::Binary(op, a, b) => {
                 let x = self.eval(a, env)?;
                 let y = self.eval(b, env)?;
-                binary(*op, &x, &y)
+                let v = binary(*op, &x, &y);
+                if matches!(v, Value::Undef) {
+                    self.warn(format!("undefined operation ({} {} {})", x.type_name(), op_symbol(*op), y.type_name()), &e.loc);
+                }
+                v
             }
             ExprKind::Ternary(c, a, b) => {
                 if self.eval(c, env)?.truthy() {

@@ -63,8 +63,9 @@ impl PartialEq for Value {
     }
 }
 
-/// Formats a number as OpenSCAD 2021 prints it: `%g` with 6 significant digits, exponents
-/// without padding (`1e-7`, `1.23457e+6`), `-0` as `0`, `inf`, `-inf`, `nan`.
+/// Formats a number as OpenSCAD 2021 prints it (double-conversion `ToPrecision(6)`): six
+/// significant digits, fixed notation for exponents -5..=5 (`0.000012345`), otherwise exponents
+/// without padding (`1e-7`, `1.23457e+6`); `-0` as `0`, `inf`, `-inf`, `nan`.
 pub fn format_number(x: f64) -> String {
     if x.is_nan() {
         return "nan".into();
@@ -102,7 +103,7 @@ pub fn format_number(x: f64) -> String {
     }
     let sign = if x < 0.0 { "-" } else { "" };
     let text: String = digits.iter().map(|d| (b'0' + d) as char).collect();
-    if (-4..6).contains(&exp) {
+    if (-5..6).contains(&exp) {
         let s = if exp >= 0 {
             let (int, frac) = text.split_at(exp as usize + 1);
             format!("{int}.{frac}")
@@ -464,6 +465,10 @@ mod tests {
             (0.1 + 0.2, "0.3"),
             (2.5e20, "2.5e+20"),
             (0.0001234, "0.0001234"),
+            (0.000012345, "0.000012345"),
+            (1e-6, "1e-6"),
+            (999999.5, "1e+6"),
+            (99999.95, "99999.9"),
             (-12.5, "-12.5"),
         ];
         for (x, s) in cases {
