@@ -1,0 +1,1 @@
+//! Snap-fit joints between the parts of a split shell.

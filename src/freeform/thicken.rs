@@ -1,0 +1,1 @@
+//! Thickening a chosen shell of surface triangles into a printable solid.

@@ -1,0 +1,1 @@
+//! Verification of the printable free-form solids.
