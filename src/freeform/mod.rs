@@ -1,6 +1,513 @@
 //! Free-form holders: shells grown on the object's surface until they hold it by form closure.
+//!
+//! [`design_shells`] runs the whole method on a closed object mesh (world mm):
+//! 1. Centre and scale the object into the unit box ([`UnitFrame`]); everything below is in
+//!    that frame.
+//! 2. Build the targets ([`targets`]): the surface itself; the extrusion along the first free
+//!    direction (when one is given); the convex hull ([`hull`]) when `convex_hull` is
+//!    [`HullMode::Always`], or with [`HullMode::Auto`] when the surface alone cannot reach the
+//!    threshold ("stalls").
+//! 3. Per target: contact data ([`holdability::Contacts`]), intrinsic free motions
+//!    ([`free_motion`]), the excluded cones (half-angle [`FREE_CONE_HALF_ANGLE`]) around the
+//!    free cone = intrinsic subspace + user free rays, the eligible triangles (not blocking a
+//!    user free motion by more than [`BLOCK_TOL`], not uncoverable), the whole target's
+//!    holdability `H(all triangles)` used to normalise, and the best reachable value
+//!    `H(eligible) / H(all)`.
+//! 4. `generated` candidates in parallel (rayon), each with its own seeded RNG: a target
+//!    (round-robin over targets that can reach the threshold), a seed triangle (sampled near a
+//!    detected symmetry plane ([`symmetry`]) for three of four candidates when planes exist,
+//!    else uniformly), growth weights; the growth order ([`growth`]) is computed once and the
+//!    stop index bisected.
+//! 5. Identical shells are dropped and `candidates` diverse ones chosen ([`cluster`]).
+//!
+//! Sign convention: normals point out of the object; a covered triangle blocks a motion whose
+//! contact velocity has a positive outward component (the object would push into the shell).
+//! Free motions are never blocked: the growth never adds a triangle with `J_i . xi > BLOCK_TOL`
+//! for a user free motion `xi` (unit), and twists within the cones are excluded from the
+//! minimisation. An object with nothing free is still grown into a full form-closure shell;
+//! the caller splits it.
 
+pub mod cluster;
+pub mod free_motion;
+pub mod geodesic;
+pub mod growth;
+pub mod holdability;
+pub mod hull;
+pub mod nearest;
 pub mod snapfit;
 pub mod split;
+pub mod symmetry;
+pub mod targets;
 pub mod thicken;
 pub mod verify;
+
+pub use holdability::{holdability, min_blocking, Contacts, MinBlocking, MotionExclusion, Twist};
+
+use crate::mesh::{check::inspect, Mesh};
+use geodesic::DualGraph;
+use growth::GrowthParams;
+use nalgebra::{Matrix4, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use symmetry::Plane;
+use targets::Target;
+
+/// Half-angle (rad) of the cone of twists excluded around every free motion.
+pub const FREE_CONE_HALF_ANGLE: f64 = 0.5;
+/// A triangle blocks a user free motion `xi` (unit) when `J_i . xi` exceeds this.
+pub const BLOCK_TOL: f64 = 0.02;
+/// A whole target whose holdability is below this (area-fraction units) cannot hold at all.
+const MIN_FULL_H: f64 = 1e-9;
+
+/// Options of [`design_shells`].
+#[derive(Clone, Debug)]
+pub struct FreeFormOptions {
+    /// Translations (world frame, any length) the object must stay free to make, e.g. lifting
+    /// out along `+z`. Only the given sense is free.
+    pub free_directions: Vec<Vector3<f64>>,
+    /// Twists `(omega, v)` (world frame, mm, about the world origin) that must stay free.
+    pub free_motions: Vec<[f64; 6]>,
+    /// Regions the shell must not cover.
+    pub uncoverable: Vec<Uncoverable>,
+    /// Whether to grow on the convex hull too.
+    pub convex_hull: HullMode,
+    /// Global direction whose angle to a triangle's normal delays its growth (world, nonzero).
+    pub gravity: Vector3<f64>,
+    /// Normalised holdability at which growth stops, in (0, 1]. Default 0.1.
+    pub threshold: f64,
+    /// Number of candidates generated (m). Default 40.
+    pub generated: usize,
+    /// Number of diverse candidates returned (n <= m). Default 9.
+    pub candidates: usize,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+impl Default for FreeFormOptions {
+    fn default() -> Self {
+        FreeFormOptions {
+            free_directions: Vec::new(),
+            free_motions: Vec::new(),
+            uncoverable: Vec::new(),
+            convex_hull: HullMode::Auto,
+            gravity: Vector3::new(0.0, 0.0, -1.0),
+            threshold: 0.1,
+            generated: 40,
+            candidates: 9,
+            seed: 1,
+        }
+    }
+}
+
+/// A region of the object the shell must leave uncovered (world coordinates).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Uncoverable {
+    /// Triangles whose outward normal is within `within_deg` degrees of `normal`.
+    Normal {
+        /// Reference direction (any length).
+        normal: Vector3<f64>,
+        /// Half-angle in degrees, 0..=180.
+        within_deg: f64,
+    },
+    /// Triangles whose barycentre lies in the box.
+    Box {
+        /// Smallest corner (mm).
+        min: Point3<f64>,
+        /// Largest corner (mm).
+        max: Point3<f64>,
+    },
+    /// Triangles of the object mesh by index (on the hull and the extrusion: target
+    /// triangles whose source triangle is listed).
+    Triangles(Vec<usize>),
+}
+
+/// Whether shells also grow on the object's convex hull.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HullMode {
+    /// Only when the surface alone cannot reach the threshold.
+    Auto,
+    /// Always.
+    Always,
+    /// Never.
+    Never,
+}
+
+/// The surface a shell was grown on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum TargetKind {
+    /// The object's surface.
+    Surface,
+    /// The convex hull of the object.
+    ConvexHull,
+    /// The object's surface swept along the free direction (floor + walls, see [`targets`]).
+    Extrusion,
+}
+
+/// One shell: a connected set of target triangles that holds the object.
+#[derive(Clone, Debug)]
+pub struct ShellCandidate {
+    /// Which target it lies on.
+    pub target: TargetKind,
+    /// The target surface (world mm); `triangles` index into it.
+    pub target_mesh: Mesh,
+    /// Covered triangles (sorted).
+    pub triangles: Vec<usize>,
+    /// Normalised holdability reached, `H(shell) / H(whole target)`.
+    pub holdability: f64,
+    /// The triangle growth started from.
+    pub seed_triangle: usize,
+    /// Growth weights `[geodesic, symmetry-plane distance, normal angle]`.
+    pub weights: [f64; 3],
+    /// Free motions kept free (unit-box frame, omega first): intrinsic ones, then the user's.
+    pub free_motions: Vec<[f64; 6]>,
+}
+
+/// Why no shells could be designed.
+#[derive(Debug, thiserror::Error)]
+pub enum FreeFormError {
+    /// The mesh has no triangles.
+    #[error("the object mesh has no triangles; load a mesh with geometry")]
+    EmptyMesh,
+    /// NaN or infinite coordinates.
+    #[error("the object mesh has {0} vertices with NaN/infinite coordinates; repair or re-export it")]
+    NonFinite(usize),
+    /// Holes in the surface.
+    #[error("the object mesh is open: {boundary_edges} boundary edges (holes); free-form shells need a closed surface to tell inside from outside. Close the holes (e.g. MeshLab 'Close Holes', admesh --fill-holes) and retry")]
+    OpenMesh {
+        /// Edges with a single triangle.
+        boundary_edges: usize,
+    },
+    /// Edges shared by 3+ triangles.
+    #[error("the object mesh is non-manifold: {0} edges are shared by 3 or more triangles; remove the extra sheets (e.g. MeshLab 'Repair non-manifold edges')")]
+    NonManifold(usize),
+    /// Inconsistent winding.
+    #[error("the object mesh is inconsistently oriented on {0} edges; re-orient its faces coherently")]
+    Misoriented(usize),
+    /// Inside-out or flat.
+    #[error("the object mesh encloses volume {0:.6} (not positive): it is inside out or flat; flip its faces")]
+    InsideOut(f64),
+    /// An option is out of range.
+    #[error("invalid free-form option: {0}")]
+    BadOption(String),
+    /// Everything is uncoverable or blocks a free motion.
+    #[error("no triangle may be covered: every triangle of {0} is uncoverable or blocks a free motion; relax the uncoverable regions or the free directions")]
+    NothingCoverable(String),
+    /// Every motion is free.
+    #[error("every rigid motion is free (free cones cover all twists), so there is nothing to hold; remove some free motions")]
+    EverythingFree,
+    /// No target reaches the threshold.
+    #[error("holdability threshold {threshold} is unreachable: best normalised holdability {best:.4} ({targets}); lower the threshold, free fewer motions, shrink the uncoverable regions or allow convex_hull")]
+    Unreachable {
+        /// The threshold asked for.
+        threshold: f64,
+        /// The best value any target allows.
+        best: f64,
+        /// Per-target best values.
+        targets: String,
+    },
+}
+
+/// The map from world mm into the unit box: `p_unit = scale * (p_world - centre)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UnitFrame {
+    /// Bounding-box centre (world).
+    pub centre: Point3<f64>,
+    /// 1 / largest bounding-box edge.
+    pub scale: f64,
+}
+
+impl UnitFrame {
+    /// The frame of a mesh (None for a zero-size box).
+    pub fn of(mesh: &Mesh) -> Option<Self> {
+        let b = mesh.bbox();
+        let ext = b.size().max();
+        (ext > 0.0 && ext.is_finite()).then(|| UnitFrame { centre: b.center(), scale: 1.0 / ext })
+    }
+    /// World -> unit matrix.
+    pub fn to_unit(&self) -> Matrix4<f64> {
+        Matrix4::new_scaling(self.scale) * Matrix4::new_translation(&-self.centre.coords)
+    }
+    /// Unit -> world matrix.
+    pub fn to_world(&self) -> Matrix4<f64> {
+        Matrix4::new_translation(&self.centre.coords) * Matrix4::new_scaling(1.0 / self.scale)
+    }
+    /// A world twist (omega, v about the world origin, mm) in the unit frame:
+    /// `omega' = omega`, `v' = scale * (v + omega x centre)`.
+    pub fn twist_to_unit(&self, xi: &[f64; 6]) -> Twist {
+        let w = Vector3::new(xi[0], xi[1], xi[2]);
+        let v = Vector3::new(xi[3], xi[4], xi[5]);
+        let v2 = (v + w.cross(&self.centre.coords)) * self.scale;
+        Twist::new(w.x, w.y, w.z, v2.x, v2.y, v2.z)
+    }
+}
+
+/// Checks that `mesh` is a closed, oriented, finite surface.
+pub fn validate_object(mesh: &Mesh) -> Result<(), FreeFormError> {
+    if mesh.triangles.is_empty() {
+        return Err(FreeFormError::EmptyMesh);
+    }
+    let r = inspect(mesh);
+    if r.non_finite_vertices > 0 {
+        return Err(FreeFormError::NonFinite(r.non_finite_vertices));
+    }
+    if r.boundary_edges > 0 {
+        return Err(FreeFormError::OpenMesh { boundary_edges: r.boundary_edges });
+    }
+    if r.nonmanifold_edges > 0 {
+        return Err(FreeFormError::NonManifold(r.nonmanifold_edges));
+    }
+    if r.misoriented_edges > 0 {
+        return Err(FreeFormError::Misoriented(r.misoriented_edges));
+    }
+    if r.volume <= 0.0 {
+        return Err(FreeFormError::InsideOut(r.volume));
+    }
+    Ok(())
+}
+
+fn validate_options(opts: &FreeFormOptions, ntri: usize) -> Result<(), FreeFormError> {
+    let bad = |s: String| Err(FreeFormError::BadOption(s));
+    if !(opts.threshold > 0.0 && opts.threshold <= 1.0) {
+        return bad(format!("threshold {} must be in (0, 1]", opts.threshold));
+    }
+    if opts.candidates == 0 || opts.generated < opts.candidates {
+        return bad(format!(
+            "need 1 <= candidates <= generated, got candidates {} and generated {}",
+            opts.candidates, opts.generated
+        ));
+    }
+    for d in &opts.free_directions {
+        if !(d.norm() > 1e-12 && d.iter().all(|x| x.is_finite())) {
+            return bad(format!("free direction {:?} must be finite and nonzero", d.as_slice()));
+        }
+    }
+    for m in &opts.free_motions {
+        if !(m.iter().all(|x| x.is_finite()) && m.iter().any(|x| x.abs() > 1e-12)) {
+            return bad(format!("free motion {m:?} must be finite and nonzero"));
+        }
+    }
+    if !(opts.gravity.norm() > 1e-12 && opts.gravity.iter().all(|x| x.is_finite())) {
+        return bad("gravity must be finite and nonzero".into());
+    }
+    for u in &opts.uncoverable {
+        match u {
+            Uncoverable::Normal { normal, within_deg } => {
+                if !(normal.norm() > 1e-12) || !(0.0..=180.0).contains(within_deg) {
+                    return bad(format!("uncoverable normal {:?} within {within_deg} deg: need a nonzero normal and 0..180 deg", normal.as_slice()));
+                }
+            }
+            Uncoverable::Box { min, max } => {
+                if (0..3).any(|k| !(min[k] <= max[k])) {
+                    return bad(format!("uncoverable box min {min} must not exceed max {max}"));
+                }
+            }
+            Uncoverable::Triangles(list) => {
+                if let Some(t) = list.iter().find(|&&t| t >= ntri) {
+                    return bad(format!("uncoverable triangle {t} does not exist (the mesh has {ntri})"));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A target with everything growth needs.
+struct Prepared {
+    target: Target,
+    contacts: Contacts,
+    graph: DualGraph,
+    eligible: Vec<bool>,
+    excl: MotionExclusion,
+    intrinsic: Vec<Twist>,
+    full_h: f64,
+    reach: f64,
+    planes: Vec<Plane>,
+}
+
+fn prepare(
+    target: Target,
+    frame: &UnitFrame,
+    user_rays: &[Twist],
+    opts: &FreeFormOptions,
+    uncoverable_src: &[bool],
+) -> Result<Prepared, FreeFormError> {
+    let contacts = Contacts::from_mesh(&target.mesh);
+    let intrinsic = free_motion::intrinsic_free_motions(&contacts, free_motion::DEFAULT_REL_TOL);
+    let excl = MotionExclusion::new(&intrinsic, user_rays, FREE_CONE_HALF_ANGLE);
+    if excl.push_out(&Twist::new(1.0, 0.3, 0.2, 0.1, 0.5, 0.7)).is_none() {
+        return Err(FreeFormError::EverythingFree);
+    }
+    let to_world = frame.to_world();
+    let n = target.mesh.triangles.len();
+    let eligible: Vec<bool> = (0..n)
+        .map(|t| {
+            if user_rays.iter().any(|r| contacts.normal_velocity(t, r) > BLOCK_TOL) {
+                return false;
+            }
+            let nrm = target.mesh.normal(t);
+            let c = to_world.transform_point(&target.mesh.barycentre(t));
+            !opts.uncoverable.iter().any(|u| match u {
+                Uncoverable::Normal { normal, within_deg } => nrm.norm() > 0.0 && nrm.angle(normal).to_degrees() <= *within_deg,
+                Uncoverable::Box { min, max } => (0..3).all(|k| c[k] >= min[k] && c[k] <= max[k]),
+                Uncoverable::Triangles(_) => uncoverable_src[target.source[t]],
+            })
+        })
+        .collect();
+    let all: Vec<usize> = (0..n).collect();
+    let full_h = holdability(&contacts, &all, &excl);
+    let elig: Vec<usize> = (0..n).filter(|&t| eligible[t]).collect();
+    let reach = if full_h > MIN_FULL_H { holdability(&contacts, &elig, &excl) / full_h } else { 0.0 };
+    let graph = DualGraph::new(&target.mesh);
+    let planes = symmetry::symmetry_planes(&target.mesh);
+    Ok(Prepared { target, contacts, graph, eligible, excl, intrinsic, full_h, reach, planes })
+}
+
+fn kind_name(k: TargetKind) -> &'static str {
+    match k {
+        TargetKind::Surface => "surface",
+        TargetKind::ConvexHull => "convex hull",
+        TargetKind::Extrusion => "extrusion",
+    }
+}
+
+/// One grown shell before conversion to world units.
+struct Grown {
+    target: usize,
+    triangles: Vec<usize>,
+    holdability: f64,
+    seed_triangle: usize,
+    weights: [f64; 3],
+}
+
+fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity: &Vector3<f64>) -> Option<Grown> {
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ (c as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let elig: Vec<usize> = (0..p.eligible.len()).filter(|&t| p.eligible[t]).collect();
+    if elig.is_empty() {
+        return None;
+    }
+    for _attempt in 0..4 {
+        let plane = if !p.planes.is_empty() && rng.gen::<f64>() < 0.75 {
+            Some(p.planes[rng.gen_range(0..p.planes.len())])
+        } else {
+            None
+        };
+        let seed_triangle = match plane {
+            Some(pl) => {
+                let mut near: Vec<(f64, usize)> =
+                    elig.iter().map(|&t| (pl.signed_distance(&p.target.mesh.barycentre(t)).abs(), t)).collect();
+                near.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let k = (near.len() / 50).clamp(1, near.len());
+                near[rng.gen_range(0..k)].1
+            }
+            None => elig[rng.gen_range(0..elig.len())],
+        };
+        let weights = [
+            rng.gen_range(0.5..1.5),
+            if plane.is_some() { rng.gen_range(0.0..2.0) } else { 0.0 },
+            rng.gen_range(0.0..1.5),
+        ];
+        let params = GrowthParams { seed_triangle, weights, plane, direction: *gravity };
+        let prio = growth::priorities(&p.target.mesh, &p.graph, &params);
+        let order = growth::growth_order(&p.graph, &p.eligible, &prio, seed_triangle);
+        let h = |prefix: &[usize]| holdability(&p.contacts, prefix, &p.excl) / p.full_h;
+        if let Ok((k, v)) = growth::stop_index(&order, opts.threshold, h) {
+            let mut triangles = order[..k].to_vec();
+            triangles.sort_unstable();
+            return Some(Grown { target: tid, triangles, holdability: v, seed_triangle, weights });
+        }
+    }
+    None
+}
+
+/// Designs up to `opts.candidates` diverse shells holding `object_world` (see the module doc).
+/// Fewer are returned only when fewer distinct shells were grown.
+pub fn design_shells(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Vec<ShellCandidate>, FreeFormError> {
+    validate_object(object_world)?;
+    validate_options(opts, object_world.triangles.len())?;
+    let frame = UnitFrame::of(object_world).ok_or(FreeFormError::EmptyMesh)?;
+    let unit = object_world.transformed(&frame.to_unit());
+    let mut user_rays: Vec<Twist> = opts.free_directions.iter().map(|d| holdability::translation(&d.normalize())).collect();
+    user_rays.extend(opts.free_motions.iter().map(|m| frame.twist_to_unit(m).normalize()));
+    let mut unc_src = vec![false; unit.triangles.len()];
+    for u in &opts.uncoverable {
+        if let Uncoverable::Triangles(list) = u {
+            list.iter().for_each(|&t| unc_src[t] = true);
+        }
+    }
+    let gravity = opts.gravity.normalize();
+    let mut targets: Vec<Target> = vec![targets::surface_target(&unit)];
+    if let Some(d) = opts.free_directions.first() {
+        let ext = targets::extrusion_target(&unit, &d.normalize());
+        if !ext.mesh.triangles.is_empty() {
+            targets.push(ext);
+        }
+    }
+    let mut prepared: Vec<Prepared> =
+        targets.into_par_iter().map(|t| prepare(t, &frame, &user_rays, opts, &unc_src)).collect::<Result<_, _>>()?;
+    let want_hull = match opts.convex_hull {
+        HullMode::Always => true,
+        HullMode::Never => false,
+        HullMode::Auto => prepared[0].reach < opts.threshold,
+    };
+    if want_hull {
+        if let Ok(h) = targets::hull_target(&unit) {
+            prepared.push(prepare(h, &frame, &user_rays, opts, &unc_src)?);
+        }
+    }
+    if prepared.iter().all(|p| !p.eligible.iter().any(|&e| e)) {
+        let names: Vec<&str> = prepared.iter().map(|p| kind_name(p.target.kind)).collect();
+        return Err(FreeFormError::NothingCoverable(names.join(", ")));
+    }
+    let summary = || prepared.iter().map(|p| format!("{} {:.4}", kind_name(p.target.kind), p.reach)).collect::<Vec<_>>().join(", ");
+    let viable: Vec<usize> = (0..prepared.len()).filter(|&i| prepared[i].full_h > MIN_FULL_H && prepared[i].reach >= opts.threshold).collect();
+    let best = prepared.iter().map(|p| p.reach).fold(0.0, f64::max);
+    if viable.is_empty() {
+        return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
+    }
+    let grown: Vec<Grown> = (0..opts.generated)
+        .into_par_iter()
+        .filter_map(|c| {
+            let tid = viable[c % viable.len()];
+            grow_one(&prepared[tid], tid, c, opts, &gravity)
+        })
+        .collect();
+    let mut distinct: Vec<Grown> = Vec::new();
+    for g in grown {
+        if !distinct.iter().any(|d| d.target == g.target && d.triangles == g.triangles) {
+            distinct.push(g);
+        }
+    }
+    if distinct.is_empty() {
+        return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
+    }
+    let members: Vec<cluster::Member> = distinct
+        .iter()
+        .map(|g| cluster::Member { target: g.target, target_size: prepared[g.target].eligible.len(), triangles: &g.triangles })
+        .collect();
+    let chosen = cluster::choose_diverse(&members, opts.candidates, opts.seed);
+    let to_world = frame.to_world();
+    let world_meshes: Vec<Mesh> = prepared.iter().map(|p| p.target.mesh.transformed(&to_world)).collect();
+    Ok(chosen
+        .into_iter()
+        .map(|i| {
+            let g = &distinct[i];
+            let p = &prepared[g.target];
+            let mut free: Vec<[f64; 6]> = p.intrinsic.iter().map(|t| twist_array(t)).collect();
+            free.extend(user_rays.iter().map(twist_array));
+            ShellCandidate {
+                target: p.target.kind,
+                target_mesh: world_meshes[g.target].clone(),
+                triangles: g.triangles.clone(),
+                holdability: g.holdability,
+                seed_triangle: g.seed_triangle,
+                weights: g.weights,
+                free_motions: free,
+            }
+        })
+        .collect())
+}
+
+fn twist_array(t: &Twist) -> [f64; 6] {
+    [t[0], t[1], t[2], t[3], t[4], t[5]]
+}

@@ -1,0 +1,449 @@
+//! Holdability: how strongly a set of covered triangles blocks every rigid motion of the object.
+//!
+//! Frame: the target mesh centred and scaled into the unit box (see [`super::UnitFrame`]).
+//! Contact `i` is the barycentre `p_i` of triangle `i` with the object's **outward** unit normal
+//! `n_i`. A rigid motion is a twist `xi = (omega, v)` (omega first); contact `i` moves with
+//! `u_i = v + omega x p_i`. The shell sits outside the surface, so it blocks the object when the
+//! object moves *into* it, i.e. along its outward normal:
+//!
+//! ```text
+//! b_i(xi) = a_i * max(0, n_i . u_i) = a_i * max(0, J_i . xi),   J_i = (p_i x n_i ; n_i)
+//! ```
+//!
+//! with `a_i` the triangle's area (as a fraction of the whole target's area). The blocking
+//! function `f_T(xi) = sum_{i in T} b_i(xi)` is convex and positively homogeneous; it is the
+//! support function of the zonotope `sum_i [0, a_i J_i]`, so its minimum over unit twists is
+//! the distance from the origin to that zonotope's boundary. The holdability
+//! `H(T) = min f_T(xi)` over unit twists outside the excluded free-motion cones
+//! ([`MotionExclusion`]).
+//!
+//! The minimiser ([`min_blocking`]) is a multi-start projected descent on the sphere: seeds are
+//! the 12 signed axes, the 12 signed eigenvectors of `sum a_i J_i J_i^T` and 40 fixed
+//! quasi-random twists (all pushed out of the excluded cones); the best 6 are refined by
+//! Riemannian gradient descent on a Huber-smoothed `f` with shrinking smoothing (0.05 -> 0.0004)
+//! and backtracking steps, each iterate projected back out of the excluded cones. The returned
+//! value is the exact `f` at the best feasible twist visited, hence always an upper bound of the
+//! true minimum; tests compare it with brute-force sampling.
+
+use crate::mesh::Mesh;
+use nalgebra::{Matrix6, SymmetricEigen, Vector3, Vector6};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A twist `(omega_x, omega_y, omega_z, v_x, v_y, v_z)` in the unit-box frame.
+pub type Twist = Vector6<f64>;
+
+/// Per-triangle contact data of a target surface (unit-box frame).
+#[derive(Clone, Debug)]
+pub struct Contacts {
+    /// `J_i = (p_i x n_i ; n_i)` per triangle (zero for a degenerate triangle).
+    pub jac: Vec<[f64; 6]>,
+    /// Triangle area divided by the total area of the target (sums to 1).
+    pub area: Vec<f64>,
+}
+
+impl Contacts {
+    /// Contact data of every triangle of `unit_mesh` (a mesh already in the unit-box frame).
+    pub fn from_mesh(unit_mesh: &Mesh) -> Self {
+        let n = unit_mesh.triangles.len();
+        let mut jac = Vec::with_capacity(n);
+        let mut area = Vec::with_capacity(n);
+        for t in 0..n {
+            let nrm = unit_mesh.normal(t);
+            let p = unit_mesh.barycentre(t).coords;
+            let m = p.cross(&nrm);
+            jac.push([m.x, m.y, m.z, nrm.x, nrm.y, nrm.z]);
+            area.push(unit_mesh.triangle_area(t));
+        }
+        let total: f64 = area.iter().sum();
+        if total > 0.0 {
+            area.iter_mut().for_each(|a| *a /= total);
+        }
+        Contacts { jac, area }
+    }
+
+    /// The rows of the listed triangles, gathered for fast evaluation.
+    pub fn gather(&self, tris: &[usize]) -> Contacts {
+        Contacts { jac: tris.iter().map(|&t| self.jac[t]).collect(), area: tris.iter().map(|&t| self.area[t]).collect() }
+    }
+
+    /// Number of contacts.
+    pub fn len(&self) -> usize {
+        self.jac.len()
+    }
+
+    /// True without contacts.
+    pub fn is_empty(&self) -> bool {
+        self.jac.is_empty()
+    }
+
+    /// `n_i . u_i(xi)` for triangle `i`: positive when the motion pushes the object into a shell
+    /// covering triangle `i` (the triangle blocks it).
+    pub fn normal_velocity(&self, i: usize, xi: &Twist) -> f64 {
+        dot(&self.jac[i], xi)
+    }
+
+    /// The blocking sum `f(xi) = sum_i a_i max(0, J_i . xi)` over all contacts.
+    pub fn blocking(&self, xi: &Twist) -> f64 {
+        self.jac.iter().zip(&self.area).map(|(j, a)| a * dot(j, xi).max(0.0)).sum()
+    }
+}
+
+#[inline]
+fn dot(j: &[f64; 6], x: &Twist) -> f64 {
+    j[0] * x[0] + j[1] * x[1] + j[2] * x[2] + j[3] * x[3] + j[4] * x[4] + j[5] * x[5]
+}
+
+/// The twists excluded from the minimisation: every unit twist whose angle to the free cone
+/// `C = span(free subspace) + cone(free rays)` is below `alpha`.
+///
+/// A free subspace holds motions free in both senses (intrinsic free motions: a sphere's
+/// rotations); a free ray a motion free in one sense only (a user's lift direction, which a
+/// shell below the object must still resist in the opposite sense).
+#[derive(Clone, Debug)]
+pub struct MotionExclusion {
+    basis: Vec<Twist>,
+    rays: Vec<Twist>,
+    alpha: f64,
+}
+
+impl MotionExclusion {
+    /// Builds the exclusion; `subspace` vectors are orthonormalised (dependent ones dropped),
+    /// `rays` normalised. `alpha` is the cone half-angle in radians.
+    pub fn new(subspace: &[Twist], rays: &[Twist], alpha: f64) -> Self {
+        let basis = orthonormalise(subspace);
+        let mut out = Vec::new();
+        for r in rays {
+            let mut r = *r;
+            for b in &basis {
+                r -= b * b.dot(&r);
+            }
+            if r.norm() > 1e-9 {
+                out.push(r.normalize());
+            }
+        }
+        MotionExclusion { basis, rays: out, alpha }
+    }
+
+    /// Nothing excluded.
+    pub fn none() -> Self {
+        MotionExclusion { basis: Vec::new(), rays: Vec::new(), alpha: 0.0 }
+    }
+
+    /// The orthonormal basis of the free subspace.
+    pub fn subspace(&self) -> &[Twist] {
+        &self.basis
+    }
+
+    /// The free rays (orthogonal to the subspace, unit).
+    pub fn rays(&self) -> &[Twist] {
+        &self.rays
+    }
+
+    /// Euclidean projection of `x` onto the free cone `C`.
+    pub fn project(&self, x: &Twist) -> Twist {
+        let mut pf = Twist::zeros();
+        for b in &self.basis {
+            pf += b * b.dot(x);
+        }
+        let xp = x - pf;
+        pf + project_on_ray_cone(&self.rays, &xp)
+    }
+
+    /// Angle (rad) between `x` and the free cone (pi/2 when `C` is empty or `x` is polar to it).
+    pub fn angle_to_free(&self, x: &Twist) -> f64 {
+        let c = self.project(x);
+        let r = (x - c).norm();
+        r.atan2(c.norm())
+    }
+
+    /// True when the unit twist `x` is not excluded.
+    pub fn allows(&self, x: &Twist) -> bool {
+        self.basis.is_empty() && self.rays.is_empty() || self.angle_to_free(x) >= self.alpha - 1e-12
+    }
+
+    /// The unit twist nearest `x` that is allowed (rotated away from `C` to angle `alpha`), or
+    /// `None` when every twist is free.
+    pub fn push_out(&self, x: &Twist) -> Option<Twist> {
+        let n = x.norm();
+        if n == 0.0 {
+            return None;
+        }
+        let x = x / n;
+        if self.basis.is_empty() && self.rays.is_empty() {
+            return Some(x);
+        }
+        let c = self.project(&x);
+        let mut r = x - c;
+        let cn = c.norm();
+        if r.norm().atan2(cn) >= self.alpha {
+            return Some(x);
+        }
+        if r.norm() < 1e-12 {
+            // x lies in C: pick the coordinate direction most orthogonal to it.
+            r = (0..6)
+                .map(|k| {
+                    let e = Twist::from_fn(|i, _| if i == k { 1.0 } else { 0.0 });
+                    e - self.project(&e)
+                })
+                .max_by(|a, b| a.norm().total_cmp(&b.norm()))?;
+            if r.norm() < 1e-9 {
+                return None;
+            }
+        }
+        let y = c / cn * self.alpha.cos() + r.normalize() * self.alpha.sin();
+        Some(y.normalize())
+    }
+}
+
+fn orthonormalise(v: &[Twist]) -> Vec<Twist> {
+    let mut basis: Vec<Twist> = Vec::new();
+    for x in v {
+        let mut x = *x;
+        for b in &basis {
+            x -= b * b.dot(&x);
+        }
+        if x.norm() > 1e-6 {
+            basis.push(x.normalize());
+        }
+    }
+    basis
+}
+
+/// Projection of `x` onto `cone(rays)` by enumerating active sets (few rays in practice).
+fn project_on_ray_cone(rays: &[Twist], x: &Twist) -> Twist {
+    let k = rays.len().min(8);
+    let mut best = Twist::zeros();
+    let mut best_res = x.norm_squared();
+    for mask in 1u32..(1 << k) {
+        let idx: Vec<usize> = (0..k).filter(|i| mask & (1 << i) != 0).collect();
+        let m = idx.len();
+        let gram = nalgebra::DMatrix::from_fn(m, m, |a, b| rays[idx[a]].dot(&rays[idx[b]]));
+        let rhs = nalgebra::DVector::from_fn(m, |a, _| rays[idx[a]].dot(x));
+        let Some(coef) = gram.lu().solve(&rhs) else { continue };
+        if coef.iter().any(|&c| c < 0.0) {
+            continue;
+        }
+        let p: Twist = idx.iter().zip(coef.iter()).map(|(&i, &c)| rays[i] * c).sum();
+        let res = (x - p).norm_squared();
+        if res < best_res {
+            best_res = res;
+            best = p;
+        }
+    }
+    best
+}
+
+/// The result of [`min_blocking`].
+#[derive(Clone, Copy, Debug)]
+pub struct MinBlocking {
+    /// The minimum blocking sum found (exact value at `twist`).
+    pub value: f64,
+    /// The allowed unit twist reaching it (the weakest motion).
+    pub twist: Twist,
+}
+
+/// Exact value, Huber-smoothed value and its gradient at `x`.
+fn evaluate(c: &Contacts, x: &Twist, mu: f64) -> (f64, f64, Twist) {
+    let mut exact = 0.0;
+    let mut smooth = 0.0;
+    let mut g = [0.0f64; 6];
+    for (j, &a) in c.jac.iter().zip(&c.area) {
+        let t = dot(j, x);
+        if t <= 0.0 {
+            continue;
+        }
+        exact += a * t;
+        let w = if t >= mu {
+            smooth += a * (t - 0.5 * mu);
+            a
+        } else {
+            smooth += a * t * t / (2.0 * mu);
+            a * t / mu
+        };
+        for k in 0..6 {
+            g[k] += w * j[k];
+        }
+    }
+    (exact, smooth, Twist::from_column_slice(&g))
+}
+
+fn fixed_seeds() -> &'static [Twist] {
+    use std::sync::OnceLock;
+    static SEEDS: OnceLock<Vec<Twist>> = OnceLock::new();
+    SEEDS.get_or_init(|| {
+        let mut v = Vec::new();
+        for k in 0..6 {
+            for s in [1.0, -1.0] {
+                v.push(Twist::from_fn(|i, _| if i == k { s } else { 0.0 }));
+            }
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_b10c);
+        for _ in 0..40 {
+            let x = Twist::from_fn(|_, _| rng.gen::<f64>() * 2.0 - 1.0);
+            v.push(x.normalize());
+        }
+        v
+    })
+}
+
+/// Minimum of the blocking sum of `contacts` over allowed unit twists (see the module doc).
+/// `extra_seeds` (e.g. the weakest twist of a previous, smaller shell) are added to the starts.
+/// Returns `None` when the exclusion leaves no allowed twist.
+pub fn min_blocking(contacts: &Contacts, excl: &MotionExclusion, extra_seeds: &[Twist]) -> Option<MinBlocking> {
+    let mut starts: Vec<Twist> = fixed_seeds().to_vec();
+    let mut m = Matrix6::zeros();
+    for (j, &a) in contacts.jac.iter().zip(&contacts.area) {
+        let v = Twist::from_column_slice(j);
+        m += v * v.transpose() * a;
+    }
+    let eig = SymmetricEigen::new(m);
+    for k in 0..6 {
+        let v: Twist = eig.eigenvectors.column(k).into_owned();
+        starts.push(v);
+        starts.push(-v);
+    }
+    starts.extend_from_slice(extra_seeds);
+    let mut scored: Vec<(f64, Twist)> = starts
+        .iter()
+        .filter_map(|s| excl.push_out(s))
+        .map(|x| (contacts.blocking(&x), x))
+        .collect();
+    if scored.is_empty() {
+        return None;
+    }
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut chosen: Vec<(f64, Twist)> = Vec::new();
+    for s in &scored {
+        if chosen.iter().all(|c| c.1.dot(&s.1) < 0.98) {
+            chosen.push(*s);
+        }
+        if chosen.len() == 6 {
+            break;
+        }
+    }
+    let mut best = MinBlocking { value: scored[0].0, twist: scored[0].1 };
+    for (_, x0) in chosen {
+        let r = descend(contacts, excl, x0);
+        if r.value < best.value {
+            best = r;
+        }
+    }
+    Some(best)
+}
+
+fn descend(c: &Contacts, excl: &MotionExclusion, x0: Twist) -> MinBlocking {
+    let mut x = x0;
+    let mut best = MinBlocking { value: c.blocking(&x), twist: x };
+    for &mu in &[0.05, 0.01, 0.002, 0.0004] {
+        let (_, mut fx, mut g) = evaluate(c, &x, mu);
+        let mut step: f64 = 0.2;
+        for _ in 0..30 {
+            let gt = g - x * g.dot(&x);
+            let gn = gt.norm();
+            if gn < 1e-14 {
+                break;
+            }
+            let Some(y) = excl.push_out(&(x - gt * (step / gn))) else { break };
+            let (ey, fy, gy) = evaluate(c, &y, mu);
+            if ey < best.value {
+                best = MinBlocking { value: ey, twist: y };
+            }
+            if fy < fx {
+                x = y;
+                fx = fy;
+                g = gy;
+                step = (step * 1.5).min(0.5);
+            } else {
+                step *= 0.4;
+                if step < 1e-5 {
+                    break;
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Holdability `H(T)` of the listed triangles of `contacts`: the minimum blocking sum over
+/// allowed unit twists (0 when the exclusion leaves nothing to block).
+pub fn holdability(contacts: &Contacts, tris: &[usize], excl: &MotionExclusion) -> f64 {
+    min_blocking(&contacts.gather(tris), excl, &[]).map_or(0.0, |m| m.value)
+}
+
+/// The twist of a pure translation along `d` (unit-box frame).
+pub fn translation(d: &Vector3<f64>) -> Twist {
+    Twist::new(0.0, 0.0, 0.0, d.x, d.y, d.z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_contacts(n: usize, seed: u64) -> Contacts {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut jac = Vec::new();
+        let mut area = Vec::new();
+        for _ in 0..n {
+            let nrm = Vector3::from_fn(|_, _| rng.gen::<f64>() - 0.5).normalize();
+            let p = Vector3::from_fn(|_, _| rng.gen::<f64>() - 0.5);
+            let m = p.cross(&nrm);
+            jac.push([m.x, m.y, m.z, nrm.x, nrm.y, nrm.z]);
+            area.push(rng.gen::<f64>() + 0.1);
+        }
+        Contacts { jac, area }
+    }
+
+    fn brute_force(c: &Contacts, excl: &MotionExclusion, samples: usize) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(99);
+        let mut best = f64::INFINITY;
+        for _ in 0..samples {
+            // Gaussian-ish direction via sum of uniforms.
+            let x = Twist::from_fn(|_, _| (0..4).map(|_| rng.gen::<f64>() - 0.5).sum::<f64>());
+            let x = x.normalize();
+            if excl.allows(&x) {
+                best = best.min(c.blocking(&x));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn minimiser_is_never_worse_than_brute_force_sampling() {
+        for (n, seed) in [(8, 1), (14, 2), (25, 3), (40, 4)] {
+            let c = random_contacts(n, seed);
+            let ours = min_blocking(&c, &MotionExclusion::none(), &[]).unwrap().value;
+            let brute = brute_force(&c, &MotionExclusion::none(), 200_000);
+            assert!(ours <= brute * 1.0001 + 1e-12, "n={n}: ours {ours} brute {brute}");
+            assert!(ours >= 0.0);
+        }
+    }
+
+    #[test]
+    fn minimiser_respects_excluded_cones_and_beats_sampling_outside_them() {
+        let c = random_contacts(30, 7);
+        let excl = MotionExclusion::new(&[], &[translation(&Vector3::z())], 0.5);
+        let r = min_blocking(&c, &excl, &[]).unwrap();
+        assert!(excl.allows(&r.twist));
+        let brute = brute_force(&c, &excl, 200_000);
+        assert!(r.value <= brute * 1.0001 + 1e-12, "ours {} brute {}", r.value, brute);
+    }
+
+    #[test]
+    fn push_out_lands_on_the_cone_boundary() {
+        let excl = MotionExclusion::new(&[translation(&Vector3::x())], &[translation(&Vector3::z())], 0.5);
+        let x = Twist::new(0.0, 0.01, 0.0, 1.0, 0.0, 1.0).normalize();
+        let y = excl.push_out(&x).unwrap();
+        assert!((excl.angle_to_free(&y) - 0.5).abs() < 1e-9);
+        assert!((y.norm() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_single_half_space_of_contacts_cannot_hold() {
+        // All normals point down: lifting is unblocked, so H = 0.
+        let jac = vec![[0.0, 0.0, 0.0, 0.0, 0.0, -1.0]; 5];
+        let c = Contacts { jac, area: vec![0.2; 5] };
+        let h = min_blocking(&c, &MotionExclusion::none(), &[]).unwrap().value;
+        assert!(h.abs() < 1e-12);
+    }
+}
