@@ -1,1 +1,346 @@
 //! Integration tests: freeform.
+//!
+//! Known answers on synthetic shapes (cube, sphere), invariants of the growth (monotone
+//! holdability, free directions stay free, uncoverable stays uncovered) and the real meshes.
+
+use crate::common;
+use autoconnect::freeform::holdability::{translation, Contacts, MotionExclusion};
+use autoconnect::freeform::{
+    design_shells, free_motion, holdability, FreeFormError, FreeFormOptions, HullMode, TargetKind, Uncoverable, UnitFrame,
+    BLOCK_TOL, FREE_CONE_HALF_ANGLE,
+};
+use autoconnect::mesh::{io::load, Mesh};
+use nalgebra::{Matrix4, Point3, Vector3};
+
+/// An axis-aligned cube [-1, 1]^3 with every face split into `k` x `k` squares (2 triangles
+/// each), faces ordered -z, +z, -x, +x, -y, +y.
+fn grid_cube(k: usize) -> Mesh {
+    let mut m = Mesh::default();
+    // (normal axis, sign) for -z, +z, -x, +x, -y, +y.
+    for (axis, sign) in [(2usize, -1.0f64), (2, 1.0), (0, -1.0), (0, 1.0), (1, -1.0), (1, 1.0)] {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        let base = m.vertices.len() as u32;
+        for j in 0..=k {
+            for i in 0..=k {
+                let mut p = [0.0; 3];
+                p[axis] = sign;
+                p[u] = -1.0 + 2.0 * i as f64 / k as f64;
+                p[v] = -1.0 + 2.0 * j as f64 / k as f64;
+                m.vertices.push(Point3::new(p[0], p[1], p[2]));
+            }
+        }
+        let id = |i: usize, j: usize| base + (j * (k + 1) + i) as u32;
+        for j in 0..k {
+            for i in 0..k {
+                let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+                // (u x v) = axis direction: counter-clockwise seen from +axis.
+                if sign > 0.0 {
+                    m.triangles.push([a, b, c]);
+                    m.triangles.push([a, c, d]);
+                } else {
+                    m.triangles.push([a, c, b]);
+                    m.triangles.push([a, d, c]);
+                }
+            }
+        }
+    }
+    m.weld(1e-9)
+}
+
+/// A UV sphere of radius `r`.
+fn sphere(r: f64, nu: usize, nv: usize) -> Mesh {
+    use std::f64::consts::PI;
+    let mut m = Mesh::default();
+    m.vertices.push(Point3::new(0.0, 0.0, -r));
+    for j in 1..nv {
+        let th = PI * j as f64 / nv as f64 - PI / 2.0;
+        for i in 0..nu {
+            let ph = 2.0 * PI * i as f64 / nu as f64;
+            m.vertices.push(Point3::new(r * th.cos() * ph.cos(), r * th.cos() * ph.sin(), r * th.sin()));
+        }
+    }
+    m.vertices.push(Point3::new(0.0, 0.0, r));
+    let top = (m.vertices.len() - 1) as u32;
+    let id = |j: usize, i: usize| (1 + (j - 1) * nu + i % nu) as u32;
+    for i in 0..nu {
+        m.triangles.push([0, id(1, i + 1), id(1, i)]);
+        m.triangles.push([top, id(nv - 1, i), id(nv - 1, i + 1)]);
+    }
+    for j in 1..nv - 1 {
+        for i in 0..nu {
+            m.triangles.push([id(j, i), id(j, i + 1), id(j + 1, i + 1)]);
+            m.triangles.push([id(j, i), id(j + 1, i + 1), id(j + 1, i)]);
+        }
+    }
+    m
+}
+
+fn unit_contacts(m: &Mesh) -> Contacts {
+    let f = UnitFrame::of(m).unwrap();
+    Contacts::from_mesh(&m.transformed(&f.to_unit()))
+}
+
+fn faces(m: &Mesh, pred: impl Fn(Vector3<f64>) -> bool) -> Vec<usize> {
+    (0..m.triangles.len()).filter(|&t| pred(m.normal(t))).collect()
+}
+
+fn up() -> Vector3<f64> {
+    Vector3::z()
+}
+
+#[test]
+fn a_cube_bottom_alone_cannot_hold_because_lifting_is_free() {
+    let cube = grid_cube(3);
+    let c = unit_contacts(&cube);
+    let bottom = faces(&cube, |n| n.z < -0.9);
+    assert_eq!(bottom.len(), 18);
+    let h = holdability(&c, &bottom, &MotionExclusion::none());
+    assert!(h.abs() < 1e-9, "bottom alone holds with H = {h}");
+    // Lifting is a twist the bottom never blocks.
+    let lift = translation(&up());
+    assert!(bottom.iter().all(|&t| c.normal_velocity(t, &lift) <= 0.0));
+}
+
+#[test]
+fn a_cube_held_from_below_and_four_sides_is_held_with_up_free() {
+    let cube = grid_cube(3);
+    let c = unit_contacts(&cube);
+    let cup = faces(&cube, |n| n.z < 0.5);
+    let excl = MotionExclusion::new(&[], &[translation(&up())], FREE_CONE_HALF_ANGLE);
+    let h = holdability(&c, &cup, &excl);
+    assert!(h > 0.01, "H = {h}");
+    // Without the free cone, lifting gives zero.
+    assert!(holdability(&c, &cup, &MotionExclusion::none()) < 1e-9);
+}
+
+#[test]
+fn a_sphere_has_three_intrinsic_rotations_and_a_cube_none() {
+    let s = sphere(10.0, 32, 16);
+    let free = free_motion::intrinsic_free_motions(&unit_contacts(&s), free_motion::DEFAULT_REL_TOL);
+    assert_eq!(free.len(), 3, "{free:?}");
+    for f in &free {
+        let v = Vector3::new(f[3], f[4], f[5]).norm();
+        assert!(v < 1e-2, "a sphere's free motion should be a pure rotation: {f:?}");
+    }
+    let cube = grid_cube(2);
+    assert!(free_motion::intrinsic_free_motions(&unit_contacts(&cube), free_motion::DEFAULT_REL_TOL).is_empty());
+}
+
+#[test]
+fn a_sphere_still_gets_shells_with_its_rotations_excluded() {
+    let s = sphere(20.0, 24, 12);
+    let opts = FreeFormOptions { generated: 6, candidates: 3, free_directions: vec![up()], ..Default::default() };
+    let shells = design_shells(&s, &opts).unwrap();
+    assert!(!shells.is_empty());
+    for sh in &shells {
+        assert!(sh.holdability >= opts.threshold);
+        // On the surface: three intrinsic rotations plus the user's lift; the extrusion (a
+        // hemisphere under a cylinder) keeps only the spin about the lift axis.
+        let expect = if sh.target == TargetKind::Surface { 4 } else { 2 };
+        assert_eq!(sh.free_motions.len(), expect, "{:?}: {:?}", sh.target, sh.free_motions);
+    }
+}
+
+#[test]
+fn holdability_never_decreases_along_a_growth_order() {
+    let cube = grid_cube(4);
+    let opts = FreeFormOptions { generated: 2, candidates: 1, free_directions: vec![up()], seed: 3, ..Default::default() };
+    let shells = design_shells(&cube, &opts).unwrap();
+    let sh = &shells[0];
+    // Re-grow by geodesic order from the seed over the eligible triangles and check prefixes.
+    let c = unit_contacts(&cube);
+    let excl = MotionExclusion::new(&[], &[translation(&up())], FREE_CONE_HALF_ANGLE);
+    let graph = autoconnect::freeform::geodesic::DualGraph::new(&cube);
+    let eligible: Vec<bool> = (0..cube.triangles.len()).map(|t| cube.normal(t).z <= BLOCK_TOL).collect();
+    let prio = autoconnect::freeform::geodesic::geodesic_distances(&graph, sh.seed_triangle);
+    let order = autoconnect::freeform::growth::growth_order(&graph, &eligible, &prio, sh.seed_triangle);
+    let all: Vec<usize> = (0..cube.triangles.len()).collect();
+    let full = holdability(&c, &all, &excl);
+    // Numerical tolerance: 0.1% of the whole target's holdability (1% of the threshold).
+    let tol = 1e-3 * full;
+    let mut last = 0.0;
+    for k in (1..=order.len()).step_by(4) {
+        let h = holdability(&c, &order[..k], &excl);
+        assert!(h >= last - tol, "H dropped from {last} to {h} at {k} (tolerance {tol})");
+        last = h;
+    }
+}
+
+#[test]
+fn free_directions_stay_free_and_uncoverable_regions_stay_uncovered() {
+    let cube = sphere(20.0, 32, 16);
+    let side = Vector3::new(1.0, 0.0, 0.0);
+    let opts = FreeFormOptions {
+        generated: 8,
+        candidates: 3,
+        free_directions: vec![up()],
+        uncoverable: vec![
+            Uncoverable::Normal { normal: -side, within_deg: 20.0 },
+            Uncoverable::Box { min: Point3::new(-30.0, 15.0, -30.0), max: Point3::new(30.0, 30.0, 30.0) },
+        ],
+        convex_hull: HullMode::Never,
+        ..Default::default()
+    };
+    let shells = design_shells(&cube, &opts).unwrap();
+    assert!(!shells.is_empty());
+    for sh in &shells {
+        let m = &sh.target_mesh;
+        for &t in &sh.triangles {
+            let n = m.normal(t);
+            assert!(n.dot(&up()) <= BLOCK_TOL, "triangle {t} faces into the free direction: {n}");
+            assert!(n.angle(&-side).to_degrees() > 20.0, "triangle {t} has an uncoverable normal");
+            let b = m.barycentre(t);
+            assert!(!(b.y >= 15.0), "triangle {t} lies in the uncoverable box: {b}");
+        }
+        assert!(sh.holdability >= opts.threshold);
+    }
+}
+
+#[test]
+fn uncoverable_triangle_lists_are_respected() {
+    let cube = grid_cube(4);
+    // Half of the bottom: the other half still stops the cube from sinking.
+    let banned: Vec<usize> = faces(&cube, |n| n.z < -0.9).into_iter().filter(|&t| cube.barycentre(t).x < 0.0).collect();
+    assert_eq!(banned.len(), 16);
+    let opts = FreeFormOptions {
+        generated: 4,
+        candidates: 2,
+        uncoverable: vec![Uncoverable::Triangles(banned.clone())],
+        ..Default::default()
+    };
+    for sh in design_shells(&cube, &opts).unwrap() {
+        if sh.target == TargetKind::Surface {
+            assert!(sh.triangles.iter().all(|t| !banned.contains(t)));
+        }
+    }
+}
+
+#[test]
+fn with_nothing_free_the_shell_holds_every_motion() {
+    let cube = grid_cube(3);
+    let opts = FreeFormOptions { generated: 4, candidates: 2, ..Default::default() };
+    let shells = design_shells(&cube, &opts).unwrap();
+    let c = unit_contacts(&cube);
+    for sh in &shells {
+        assert_eq!(sh.target, TargetKind::Surface);
+        let h = holdability(&c, &sh.triangles, &MotionExclusion::none());
+        assert!(h > 0.0);
+        assert!(sh.free_motions.is_empty());
+    }
+}
+
+#[test]
+fn everything_uncoverable_is_a_clear_error() {
+    let cube = grid_cube(2);
+    let opts = FreeFormOptions {
+        uncoverable: vec![Uncoverable::Normal { normal: up(), within_deg: 180.0 }],
+        convex_hull: HullMode::Never,
+        ..Default::default()
+    };
+    let e = design_shells(&cube, &opts).unwrap_err();
+    assert!(matches!(e, FreeFormError::NothingCoverable(_)), "{e}");
+}
+
+#[test]
+fn an_unreachable_threshold_reports_the_best_value_per_target() {
+    // Freeing +z and +x on a cube leaves too little to block: the threshold 1.0 cannot be met.
+    let cube = grid_cube(2);
+    let opts = FreeFormOptions { free_directions: vec![up(), Vector3::x()], threshold: 1.0, convex_hull: HullMode::Never, ..Default::default() };
+    match design_shells(&cube, &opts) {
+        Err(FreeFormError::Unreachable { best, targets, .. }) => {
+            assert!(best < 1.0);
+            assert!(targets.contains("surface") && targets.contains("extrusion"), "{targets}");
+        }
+        other => panic!("expected Unreachable, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_open_teapot_and_the_broken_meshes_get_clear_errors() {
+    let teapot = load(&common::shared_mesh("public/teapot.obj")).unwrap();
+    let e = design_shells(&teapot, &FreeFormOptions::default()).unwrap_err();
+    assert!(matches!(e, FreeFormError::OpenMesh { boundary_edges: 160 }), "{e}");
+    assert!(e.to_string().contains("160 boundary edges"));
+    let holes = load(&common::shared_mesh("bad/bunny_scan_holes.obj")).unwrap();
+    assert!(matches!(design_shells(&holes, &FreeFormOptions::default()), Err(FreeFormError::OpenMesh { .. })));
+    let fins = load(&common::shared_mesh("bad/spot_nonmanifold.obj")).unwrap();
+    let e = design_shells(&fins, &FreeFormOptions::default()).unwrap_err();
+    assert!(matches!(e, FreeFormError::NonManifold(3)), "{e}");
+    assert!(matches!(design_shells(&Mesh::default(), &FreeFormOptions::default()), Err(FreeFormError::EmptyMesh)));
+    let mut nan = grid_cube(1);
+    nan.vertices[0].x = f64::NAN;
+    assert!(matches!(design_shells(&nan, &FreeFormOptions::default()), Err(FreeFormError::NonFinite(1))));
+}
+
+#[test]
+fn bad_options_are_refused() {
+    let cube = grid_cube(1);
+    for opts in [
+        FreeFormOptions { threshold: 0.0, ..Default::default() },
+        FreeFormOptions { candidates: 50, generated: 40, ..Default::default() },
+        FreeFormOptions { free_directions: vec![Vector3::zeros()], ..Default::default() },
+        FreeFormOptions { uncoverable: vec![Uncoverable::Triangles(vec![99])], ..Default::default() },
+    ] {
+        assert!(matches!(design_shells(&cube, &opts), Err(FreeFormError::BadOption(_))));
+    }
+}
+
+/// A shared mesh scaled to mm and rotated like its reference job.
+fn real(rel: &str, scale: f64, rotate_x_deg: f64) -> Mesh {
+    let m = load(&common::shared_mesh(rel)).unwrap();
+    let rot = Matrix4::from_axis_angle(&Vector3::x_axis(), rotate_x_deg.to_radians());
+    m.transformed(&(rot * Matrix4::new_scaling(scale)))
+}
+
+fn check_real(name: &str, mesh: &Mesh, n: usize, m: usize) -> std::time::Duration {
+    let opts = FreeFormOptions { free_directions: vec![up()], generated: m, candidates: n, seed: 7, ..Default::default() };
+    let t0 = std::time::Instant::now();
+    let shells = design_shells(mesh, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let dt = t0.elapsed();
+    assert_eq!(shells.len(), n, "{name}: {} shells", shells.len());
+    for (i, a) in shells.iter().enumerate() {
+        assert!(a.holdability >= opts.threshold, "{name}: {}", a.holdability);
+        assert!(!a.triangles.is_empty());
+        for b in &shells[i + 1..] {
+            assert!(a.target != b.target || a.triangles != b.triangles, "{name}: duplicate shells");
+        }
+        for &t in &a.triangles {
+            assert!(a.target_mesh.normal(t).z <= BLOCK_TOL, "{name}: a shell triangle blocks lifting");
+        }
+    }
+    let kinds: Vec<_> = shells.iter().map(|s| (s.target, s.triangles.len(), (s.holdability * 1000.0).round() / 1000.0)).collect();
+    eprintln!("{name}: {n} of {m} shells in {dt:?}: {kinds:?}");
+    dt
+}
+
+#[test]
+fn the_mug_lifting_out_gets_distinct_holding_shells() {
+    check_real("mug", &real("public/mug.obj", 10.0, 0.0), 3, 6);
+}
+
+#[test]
+fn the_boot_lifting_out_gets_distinct_holding_shells() {
+    check_real("boot", &real("public/boot.obj", 1000.0, 90.0), 3, 6);
+}
+
+#[test]
+fn the_bunny_and_spot_lifting_out_get_distinct_holding_shells() {
+    check_real("bunny", &real("public/bunny.obj", 78.0, 90.0), 3, 6);
+    check_real("spot", &real("public/spot.obj", 70.0, 90.0), 3, 6);
+}
+
+/// Timing of the full method (40 generated, 9 chosen); run with
+/// `cargo test --release --test lib freeform::timing -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn timing_of_forty_candidates_on_the_real_meshes() {
+    for (name, m) in [
+        ("mug", real("public/mug.obj", 10.0, 0.0)),
+        ("boot", real("public/boot.obj", 1000.0, 90.0)),
+        ("bunny", real("public/bunny.obj", 78.0, 90.0)),
+        ("spot", real("public/spot.obj", 70.0, 90.0)),
+    ] {
+        check_real(name, &m, 9, 40);
+    }
+}
+

@@ -4,7 +4,9 @@
 //! rotations, a surface of revolution's spin, a prism's slide). Such twists span the near-null
 //! space of `M = sum_i a_i J_i J_i^T` (6 x 6, `J_i = (p_i x n_i ; n_i)`, `a_i` area fractions):
 //! eigenvectors with `lambda <= rel_tol * lambda_max` whose blocking sum in both senses is also
-//! below `sqrt(rel_tol)` of the largest possible blocking. They are free in both senses, so they
+//! below [`MAX_BLOCKING`] of `sum_i a_i |J_i|` (an upper bound of any unit twist's blocking).
+//! The defaults accept a 32 x 16 UV sphere's rotations (ratio 4e-4, blocking 0.005) and reject
+//! the mug's spin (its handle gives ratio 0.013). They are free in both senses, so they
 //! are returned as an orthonormal subspace basis and excluded (with their cones) from the
 //! minimisation; no subset of the surface can block them either.
 
@@ -12,7 +14,9 @@ use super::holdability::{Contacts, Twist};
 use nalgebra::{Matrix6, SymmetricEigen};
 
 /// Default relative eigenvalue tolerance of [`intrinsic_free_motions`].
-pub const DEFAULT_REL_TOL: f64 = 1e-4;
+pub const DEFAULT_REL_TOL: f64 = 3e-3;
+/// Largest relative blocking sum of an intrinsic free motion.
+pub const MAX_BLOCKING: f64 = 0.02;
 
 /// An orthonormal basis of the intrinsic free motions of `contacts` (possibly empty).
 pub fn intrinsic_free_motions(contacts: &Contacts, rel_tol: f64) -> Vec<Twist> {
@@ -35,7 +39,7 @@ pub fn intrinsic_free_motions(contacts: &Contacts, rel_tol: f64) -> Vec<Twist> {
         }
         let v: Twist = eig.eigenvectors.column(k).into_owned().normalize();
         let worst = contacts.blocking(&v).max(contacts.blocking(&-v));
-        if worst <= rel_tol.sqrt() * scale {
+        if worst <= MAX_BLOCKING * scale {
             out.push(v);
         }
     }

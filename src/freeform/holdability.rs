@@ -279,7 +279,7 @@ fn fixed_seeds() -> &'static [Twist] {
             }
         }
         let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_b10c);
-        for _ in 0..40 {
+        for _ in 0..60 {
             let x = Twist::from_fn(|_, _| rng.gen::<f64>() * 2.0 - 1.0);
             v.push(x.normalize());
         }
@@ -338,7 +338,7 @@ fn descend(c: &Contacts, excl: &MotionExclusion, x0: Twist) -> MinBlocking {
     for &mu in &[0.05, 0.01, 0.002, 0.0004] {
         let (_, mut fx, mut g) = evaluate(c, &x, mu);
         let mut step: f64 = 0.2;
-        for _ in 0..30 {
+        for _ in 0..60 {
             let gt = g - x * g.dot(&x);
             let gn = gt.norm();
             if gn < 1e-14 {
@@ -362,7 +362,111 @@ fn descend(c: &Contacts, excl: &MotionExclusion, x0: Twist) -> MinBlocking {
             }
         }
     }
+    refine_on_face(c, excl, best)
+}
+
+/// Active-set polishing of a near-minimiser `x`: with `P` the contacts pushing (`J_i . x >
+/// 1e-3`) and `Z` those near zero, `f` near `x` is `g_P . y` on the cone `K = {y : J_Z y <= 0}`,
+/// whose minimum over unit twists is along `proj_K(-g_P)` (computed as `-g_P` minus its
+/// non-negative least-squares projection onto `cone(J_Z)`). The step is taken with halving
+/// until the exact `f` drops; repeated while it helps.
+fn refine_on_face(c: &Contacts, excl: &MotionExclusion, start: MinBlocking) -> MinBlocking {
+    let mut best = start;
+    for _ in 0..12 {
+        let x = best.twist;
+        let mut g = Twist::zeros();
+        let mut zero = Vec::new();
+        for (j, &a) in c.jac.iter().zip(&c.area) {
+            let t = dot(j, &x);
+            if t > 1e-3 {
+                g += Twist::from_column_slice(j) * a;
+            } else if t > -1e-3 {
+                zero.push(Twist::from_column_slice(j));
+            }
+        }
+        let w = -g - nnls_projection(&zero, &-g);
+        if w.norm() < 1e-12 {
+            break;
+        }
+        let target = w.normalize();
+        let mut improved = false;
+        let mut t = 1.0;
+        for _ in 0..8 {
+            let y = x * (1.0 - t) + target * t;
+            if let Some(y) = excl.push_out(&y) {
+                let fy = c.blocking(&y);
+                if fy < best.value * (1.0 - 1e-9) - 1e-15 {
+                    best = MinBlocking { value: fy, twist: y };
+                    improved = true;
+                    break;
+                }
+            }
+            t *= 0.5;
+        }
+        if !improved {
+            break;
+        }
+    }
     best
+}
+
+/// Projection of `v` onto `cone(cols)` by Lawson-Hanson non-negative least squares.
+fn nnls_projection(cols: &[Twist], v: &Twist) -> Twist {
+    let m = cols.len();
+    if m == 0 {
+        return Twist::zeros();
+    }
+    let mut lambda = vec![0.0; m];
+    let mut passive: Vec<usize> = Vec::new();
+    let combine = |lam: &[f64]| -> Twist { cols.iter().zip(lam).map(|(c, l)| c * *l).sum() };
+    let solve = |set: &[usize]| -> Vec<f64> {
+        let a = nalgebra::DMatrix::from_fn(6, set.len(), |r, k| cols[set[k]][r]);
+        let b = nalgebra::DVector::from_column_slice(v.as_slice());
+        let svd = a.svd(true, true);
+        svd.solve(&b, 1e-12).map(|s| s.iter().copied().collect()).unwrap_or_else(|_| vec![0.0; set.len()])
+    };
+    for _ in 0..(3 * m + 30) {
+        let r = v - combine(&lambda);
+        let cand = (0..m)
+            .filter(|j| !passive.contains(j))
+            .map(|j| (j, cols[j].dot(&r)))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        match cand {
+            Some((j, w)) if w > 1e-12 => passive.push(j),
+            _ => break,
+        }
+        for _ in 0..(m + 10) {
+            let s = solve(&passive);
+            if s.iter().all(|&x| x > 1e-15) {
+                for (k, &j) in passive.iter().enumerate() {
+                    lambda[j] = s[k];
+                }
+                break;
+            }
+            let mut alpha = 1.0f64;
+            for (k, &j) in passive.iter().enumerate() {
+                if s[k] <= 1e-15 {
+                    let d = lambda[j] - s[k];
+                    if d > 0.0 {
+                        alpha = alpha.min(lambda[j] / d);
+                    }
+                }
+            }
+            for (k, &j) in passive.iter().enumerate() {
+                lambda[j] += alpha * (s[k] - lambda[j]);
+            }
+            passive.retain(|&j| lambda[j] > 1e-15);
+            for j in 0..m {
+                if !passive.contains(&j) {
+                    lambda[j] = 0.0;
+                }
+            }
+            if passive.is_empty() {
+                break;
+            }
+        }
+    }
+    combine(&lambda)
 }
 
 /// Holdability `H(T)` of the listed triangles of `contacts`: the minimum blocking sum over
@@ -436,6 +540,15 @@ mod tests {
         let y = excl.push_out(&x).unwrap();
         assert!((excl.angle_to_free(&y) - 0.5).abs() < 1e-9);
         assert!((y.norm() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn nnls_projects_onto_a_cone() {
+        let cols = vec![Twist::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0), Twist::new(1.0, 1.0, 0.0, 0.0, 0.0, 0.0)];
+        let p = nnls_projection(&cols, &Twist::new(0.0, 2.0, 1.0, 0.0, 0.0, 0.0));
+        assert!((p - Twist::new(1.0, 1.0, 0.0, 0.0, 0.0, 0.0)).norm() < 1e-9, "{p}");
+        let q = nnls_projection(&cols, &Twist::new(-1.0, -1.0, 0.0, 0.0, 0.0, 0.0));
+        assert!(q.norm() < 1e-12);
     }
 
     #[test]

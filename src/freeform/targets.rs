@@ -223,6 +223,9 @@ pub fn extrusion_target(unit: &Mesh, d: &Vector3<f64>) -> Target {
             for tri in [[ca[k], cb[k], cb[k + 1]], [ca[k], cb[k + 1], ca[k + 1]]] {
                 let [x, y, z] = tri.map(|i| mesh.vertices[i as usize]);
                 let nrm = (y - x).cross(&(z - x));
+                if nrm.norm() < 1e-12 {
+                    continue; // a column of zero height (the edge already at the top)
+                }
                 let tri = if nrm.dot(&w) < 0.0 { [tri[0], tri[2], tri[1]] } else { tri };
                 mesh.triangles.push(tri);
                 source.push(ft);
