@@ -1,5 +1,6 @@
 //! Free-form holders: shells grown on the object's surface until they hold it by form closure.
 
+pub mod bvh;
 pub mod snapfit;
 pub mod split;
 pub mod thicken;

@@ -1,0 +1,541 @@
+//! A bounding-volume hierarchy over a mesh's triangles: nearest point, signed distance
+//! (sign by angle-weighted pseudo-normals, Baerentzen & Aanaes 2005) and triangle / swept-triangle
+//! overlap queries (separating-axis tests), the queries the shell thickener and the verifier use.
+//!
+//! The sign is exact for a closed, consistently oriented mesh; for an open mesh it is the sign of
+//! the nearest feature's pseudo-normal, which is right near the surface and a guess far from holes.
+
+use crate::mesh::{Aabb, Mesh};
+use nalgebra::{Point3, Vector3};
+use std::collections::HashMap;
+
+type P3 = Point3<f64>;
+type V3 = Vector3<f64>;
+
+/// Triangles per leaf.
+const LEAF: usize = 4;
+
+#[derive(Clone, Debug)]
+struct Node {
+    bbox: Aabb,
+    /// Leaf: first index into `order`; inner: index of the left child (right = left + 1).
+    start: u32,
+    /// Leaf: number of triangles; inner: 0.
+    count: u32,
+}
+
+/// Which feature of a triangle the nearest point lies on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Feature {
+    /// Inside the face.
+    Face,
+    /// On edge `k` (from corner `k` to corner `(k + 1) % 3`).
+    Edge(u8),
+    /// On corner `k`.
+    Vertex(u8),
+}
+
+/// The nearest surface point to a query point.
+#[derive(Clone, Copy, Debug)]
+pub struct Nearest {
+    /// The surface point.
+    pub point: P3,
+    /// Index of the triangle it lies on (into the mesh the tree was built from).
+    pub triangle: usize,
+    /// Barycentric coordinates of `point` in that triangle (sum to 1).
+    pub bary: [f64; 3],
+    /// Distance from the query point.
+    pub distance: f64,
+    /// The feature of the triangle the point lies on.
+    pub feature: Feature,
+}
+
+/// A BVH over the triangles of one mesh, with pseudo-normals for signed distances.
+#[derive(Clone, Debug)]
+pub struct TriangleBvh {
+    tris: Vec<[P3; 3]>,
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+    face_normals: Vec<V3>,
+    /// Per triangle, per edge `k`: pseudo-normal of that edge.
+    edge_normals: Vec<[V3; 3]>,
+    /// Per triangle, per corner: welded vertex id.
+    corner_ids: Vec<[u32; 3]>,
+    vertex_normals: Vec<V3>,
+}
+
+impl TriangleBvh {
+    /// Builds the tree (median split on the longest centroid axis) and the pseudo-normals.
+    /// Vertices are welded by exact position first, so a triangle soup gets the same signs.
+    pub fn new(mesh: &Mesh) -> Self {
+        let tris: Vec<[P3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.corners(t)).collect();
+        let face_normals: Vec<V3> = (0..tris.len()).map(|t| mesh.normal(t)).collect();
+        // Exact-position weld for connectivity.
+        let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
+        let vid: Vec<u32> = mesh
+            .vertices
+            .iter()
+            .map(|p| {
+                let n = ids.len() as u32;
+                *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
+            })
+            .collect();
+        let mut vertex_normals = vec![V3::zeros(); ids.len()];
+        let mut edge_sum: HashMap<(u32, u32), V3> = HashMap::new();
+        let corner_ids: Vec<[u32; 3]> =
+            mesh.triangles.iter().map(|t| [vid[t[0] as usize], vid[t[1] as usize], vid[t[2] as usize]]).collect();
+        for (t, c) in corner_ids.iter().enumerate() {
+            let n = face_normals[t];
+            let p = &tris[t];
+            for k in 0..3 {
+                let a = (p[(k + 1) % 3] - p[k]).normalize();
+                let b = (p[(k + 2) % 3] - p[k]).normalize();
+                let ang = a.dot(&b).clamp(-1.0, 1.0).acos();
+                if ang.is_finite() {
+                    vertex_normals[c[k] as usize] += ang * n;
+                }
+                let (u, v) = (c[k], c[(k + 1) % 3]);
+                *edge_sum.entry((u.min(v), u.max(v))).or_insert_with(V3::zeros) += n;
+            }
+        }
+        let edge_normals = corner_ids
+            .iter()
+            .map(|c| {
+                let mut e = [V3::zeros(); 3];
+                for k in 0..3 {
+                    let (u, v) = (c[k], c[(k + 1) % 3]);
+                    e[k] = edge_sum[&(u.min(v), u.max(v))];
+                }
+                e
+            })
+            .collect();
+        let mut bvh = TriangleBvh {
+            tris,
+            nodes: Vec::new(),
+            order: Vec::new(),
+            face_normals,
+            edge_normals,
+            corner_ids,
+            vertex_normals,
+        };
+        bvh.build();
+        bvh
+    }
+
+    fn build(&mut self) {
+        let n = self.tris.len();
+        let centroids: Vec<P3> =
+            self.tris.iter().map(|t| P3::from((t[0].coords + t[1].coords + t[2].coords) / 3.0)).collect();
+        self.order = (0..n as u32).collect();
+        self.nodes.clear();
+        if n == 0 {
+            return;
+        }
+        self.nodes.push(Node { bbox: Aabb::empty(), start: 0, count: 0 });
+        // (node index, range start, range end)
+        let mut stack = vec![(0usize, 0usize, n)];
+        while let Some((ni, s, e)) = stack.pop() {
+            let mut bbox = Aabb::empty();
+            let mut cbox = Aabb::empty();
+            for &t in &self.order[s..e] {
+                for p in &self.tris[t as usize] {
+                    bbox.grow(p);
+                }
+                cbox.grow(&centroids[t as usize]);
+            }
+            self.nodes[ni].bbox = bbox;
+            if e - s <= LEAF {
+                self.nodes[ni].start = s as u32;
+                self.nodes[ni].count = (e - s) as u32;
+                continue;
+            }
+            let size = cbox.size();
+            let axis = if size.x >= size.y && size.x >= size.z {
+                0
+            } else if size.y >= size.z {
+                1
+            } else {
+                2
+            };
+            let mid = (s + e) / 2;
+            self.order[s..e].select_nth_unstable_by(mid - s, |&a, &b| {
+                centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+            });
+            let left = self.nodes.len();
+            self.nodes.push(Node { bbox: Aabb::empty(), start: 0, count: 0 });
+            self.nodes.push(Node { bbox: Aabb::empty(), start: 0, count: 0 });
+            self.nodes[ni].start = left as u32;
+            self.nodes[ni].count = 0;
+            stack.push((left, s, mid));
+            stack.push((left + 1, mid, e));
+        }
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// True when the tree holds no triangle.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// Bounding box of all triangles.
+    pub fn bbox(&self) -> Aabb {
+        self.nodes.first().map(|n| n.bbox).unwrap_or_else(Aabb::empty)
+    }
+
+    /// The corners of triangle `t`.
+    pub fn triangle(&self, t: usize) -> &[P3; 3] {
+        &self.tris[t]
+    }
+
+    /// The nearest surface point within `max_distance` of `p` (`None` when none is that close).
+    pub fn nearest(&self, p: &P3, max_distance: f64) -> Option<Nearest> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut best_d2 = max_distance * max_distance;
+        let mut best: Option<Nearest> = None;
+        let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
+        let root_d2 = box_dist2(&self.nodes[0].bbox, p);
+        if root_d2 > best_d2 {
+            return None;
+        }
+        stack.push((0, root_d2));
+        while let Some((ni, d2)) = stack.pop() {
+            if d2 > best_d2 {
+                continue;
+            }
+            let node = &self.nodes[ni as usize];
+            if node.count > 0 {
+                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    let (q, bary, feature) = closest_on_triangle(p, &self.tris[t as usize]);
+                    let dd = (q - p).norm_squared();
+                    if dd <= best_d2 {
+                        best_d2 = dd;
+                        best = Some(Nearest { point: q, triangle: t as usize, bary, distance: 0.0, feature });
+                    }
+                }
+            } else {
+                let (l, r) = (node.start, node.start + 1);
+                let dl = box_dist2(&self.nodes[l as usize].bbox, p);
+                let dr = box_dist2(&self.nodes[r as usize].bbox, p);
+                // Push the farther child first so the nearer one is visited first.
+                if dl < dr {
+                    if dr <= best_d2 {
+                        stack.push((r, dr));
+                    }
+                    if dl <= best_d2 {
+                        stack.push((l, dl));
+                    }
+                } else {
+                    if dl <= best_d2 {
+                        stack.push((l, dl));
+                    }
+                    if dr <= best_d2 {
+                        stack.push((r, dr));
+                    }
+                }
+            }
+        }
+        best.map(|mut b| {
+            b.distance = best_d2.sqrt();
+            b
+        })
+    }
+
+    /// The pseudo-normal of the feature a nearest point lies on (not normalised).
+    pub fn pseudo_normal(&self, n: &Nearest) -> V3 {
+        match n.feature {
+            Feature::Face => self.face_normals[n.triangle],
+            Feature::Edge(k) => self.edge_normals[n.triangle][k as usize],
+            Feature::Vertex(k) => self.vertex_normals[self.corner_ids[n.triangle][k as usize] as usize],
+        }
+    }
+
+    /// Signed distance to the surface (negative inside), or `None` when farther than
+    /// `max_distance` (then only `|d| > max_distance` is known).
+    pub fn signed_distance(&self, p: &P3, max_distance: f64) -> Option<f64> {
+        let n = self.nearest(p, max_distance)?;
+        Some(if self.pseudo_normal(&n).dot(&(p - n.point)) < 0.0 { -n.distance } else { n.distance })
+    }
+
+    /// True when `p` lies inside the closed surface (pseudo-normal sign of the nearest feature).
+    pub fn contains(&self, p: &P3) -> bool {
+        if !box_contains(&self.bbox(), p) {
+            return false;
+        }
+        self.signed_distance(p, f64::INFINITY).is_some_and(|d| d < 0.0)
+    }
+
+    /// True when some triangle of the tree touches the triangle `tri` swept along `sweep`
+    /// (the prism `tri + s * sweep`, `s` in [0, 1]; a zero sweep tests the triangle itself).
+    pub fn hits_swept_triangle(&self, tri: &[P3; 3], sweep: &V3) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let prism = SweptTriangle::new(tri, sweep);
+        let mut stack = vec![0u32];
+        while let Some(ni) = stack.pop() {
+            let node = &self.nodes[ni as usize];
+            if !prism.may_touch_box(&node.bbox) {
+                continue;
+            }
+            if node.count > 0 {
+                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    if prism.touches_triangle(&self.tris[t as usize]) {
+                        return true;
+                    }
+                }
+            } else {
+                stack.push(node.start);
+                stack.push(node.start + 1);
+            }
+        }
+        false
+    }
+}
+
+/// Squared distance from `p` to a box (0 inside).
+fn box_dist2(b: &Aabb, p: &P3) -> f64 {
+    let mut d = 0.0;
+    for k in 0..3 {
+        let v = if p[k] < b.min[k] {
+            b.min[k] - p[k]
+        } else if p[k] > b.max[k] {
+            p[k] - b.max[k]
+        } else {
+            0.0
+        };
+        d += v * v;
+    }
+    d
+}
+
+fn box_contains(b: &Aabb, p: &P3) -> bool {
+    (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k])
+}
+
+/// The closest point of triangle `t` to `p`, its barycentric coordinates and feature
+/// (region classification after Ericson, "Real-Time Collision Detection", 5.1.5).
+pub fn closest_on_triangle(p: &P3, t: &[P3; 3]) -> (P3, [f64; 3], Feature) {
+    let (a, b, c) = (t[0], t[1], t[2]);
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(&ap);
+    let d2 = ac.dot(&ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, [1.0, 0.0, 0.0], Feature::Vertex(0));
+    }
+    let bp = p - b;
+    let d3 = ab.dot(&bp);
+    let d4 = ac.dot(&bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, [0.0, 1.0, 0.0], Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, [1.0 - v, v, 0.0], Feature::Edge(0));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(&cp);
+    let d6 = ac.dot(&cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, [0.0, 0.0, 1.0], Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, [1.0 - w, 0.0, w], Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, [0.0, 1.0 - w, w], Feature::Edge(1));
+    }
+    let denom = va + vb + vc;
+    if denom.abs() < 1e-300 {
+        // Degenerate triangle: fall back to its first corner.
+        return (a, [1.0, 0.0, 0.0], Feature::Vertex(0));
+    }
+    let v = vb / denom;
+    let w = vc / denom;
+    (a + ab * v + ac * w, [1.0 - v - w, v, w], Feature::Face)
+}
+
+/// A triangle swept along a vector: the convex prism the separating-axis tests use.
+struct SweptTriangle {
+    pts: [P3; 6],
+    npts: usize,
+    axes: Vec<V3>,
+    edges: [V3; 4],
+    nedges: usize,
+    bbox: Aabb,
+}
+
+impl SweptTriangle {
+    fn new(t: &[P3; 3], sweep: &V3) -> Self {
+        let swept = sweep.norm_squared() > 0.0;
+        let mut pts = [t[0]; 6];
+        pts[..3].copy_from_slice(t);
+        let npts = if swept {
+            for k in 0..3 {
+                pts[3 + k] = t[k] + sweep;
+            }
+            6
+        } else {
+            3
+        };
+        let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
+        let n = e[0].cross(&e[1]);
+        let mut edges = [e[0], e[1], e[2], *sweep];
+        let nedges = if swept { 4 } else { 3 };
+        let mut axes = vec![n];
+        for k in 0..3 {
+            axes.push(n.cross(&e[k]));
+            if swept {
+                axes.push(e[k].cross(sweep));
+            }
+        }
+        if swept {
+            axes.push(n.cross(sweep));
+        }
+        let mut bbox = Aabb::empty();
+        for p in &pts[..npts] {
+            bbox.grow(p);
+        }
+        edges[3] = *sweep;
+        SweptTriangle { pts, npts, axes, edges, nedges, bbox }
+    }
+
+    fn interval(&self, axis: &V3) -> (f64, f64) {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for p in &self.pts[..self.npts] {
+            let d = axis.dot(&p.coords);
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        (lo, hi)
+    }
+
+    /// Conservative: false only when a separating axis (box faces or prism faces) exists.
+    fn may_touch_box(&self, b: &Aabb) -> bool {
+        if !(0..3).all(|k| self.bbox.min[k] <= b.max[k] && b.min[k] <= self.bbox.max[k]) {
+            return false;
+        }
+        let c = b.center().coords;
+        let h = (b.max - b.min) * 0.5;
+        for axis in &self.axes {
+            if axis.norm_squared() < 1e-300 {
+                continue;
+            }
+            let (lo, hi) = self.interval(axis);
+            let mid = axis.dot(&c);
+            let r = h.x * axis.x.abs() + h.y * axis.y.abs() + h.z * axis.z.abs();
+            if hi < mid - r || lo > mid + r {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Exact (up to degenerate coplanar configurations) separating-axis test against a triangle.
+    fn touches_triangle(&self, t: &[P3; 3]) -> bool {
+        let mut tb = Aabb::empty();
+        for p in t {
+            tb.grow(p);
+        }
+        if !(0..3).all(|k| self.bbox.min[k] <= tb.max[k] && tb.min[k] <= self.bbox.max[k]) {
+            return false;
+        }
+        let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
+        let n = e[0].cross(&e[1]);
+        let separated = |axis: &V3| -> bool {
+            let len2 = axis.norm_squared();
+            if len2 < 1e-300 {
+                return false;
+            }
+            let (lo, hi) = self.interval(axis);
+            let d = [axis.dot(&t[0].coords), axis.dot(&t[1].coords), axis.dot(&t[2].coords)];
+            let tlo = d[0].min(d[1]).min(d[2]);
+            let thi = d[0].max(d[1]).max(d[2]);
+            // A tiny relative margin so that exact touching counts as contact.
+            let eps = 1e-12 * (lo.abs() + hi.abs() + tlo.abs() + thi.abs() + 1.0);
+            hi < tlo - eps || thi < lo - eps
+        };
+        if self.axes.iter().any(|a| separated(a)) {
+            return false;
+        }
+        if separated(&n) {
+            return false;
+        }
+        for k in 0..3 {
+            if separated(&n.cross(&e[k])) {
+                return false;
+            }
+            for j in 0..self.nedges {
+                if separated(&e[k].cross(&self.edges[j])) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn octahedron() -> Mesh {
+        let v = vec![
+            P3::new(1.0, 0.0, 0.0),
+            P3::new(-1.0, 0.0, 0.0),
+            P3::new(0.0, 1.0, 0.0),
+            P3::new(0.0, -1.0, 0.0),
+            P3::new(0.0, 0.0, 1.0),
+            P3::new(0.0, 0.0, -1.0),
+        ];
+        let t = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+        Mesh::new(v, t)
+    }
+
+    #[test]
+    fn signed_distance_is_negative_inside_and_exact_outside() {
+        let m = octahedron();
+        assert!(m.volume() > 0.0);
+        let b = TriangleBvh::new(&m);
+        assert!(b.contains(&P3::new(0.1, 0.1, 0.1)));
+        assert!(!b.contains(&P3::new(0.6, 0.6, 0.6)));
+        // Outside a face: distance along the face normal (1,1,1)/sqrt3, face plane x+y+z=1.
+        let d = b.signed_distance(&P3::new(1.0, 1.0, 1.0), 10.0).unwrap();
+        assert!((d - 2.0 / 3f64.sqrt()).abs() < 1e-12, "{d}");
+        // Beyond a corner: distance to the corner, positive (vertex pseudo-normal).
+        let d = b.signed_distance(&P3::new(3.0, 0.0, 0.0), 10.0).unwrap();
+        assert!((d - 2.0).abs() < 1e-12);
+        // Inside, nearest to the centre: -1/sqrt3.
+        let d = b.signed_distance(&P3::origin(), 10.0).unwrap();
+        assert!((d + 1.0 / 3f64.sqrt()).abs() < 1e-12);
+        assert!(b.nearest(&P3::new(5.0, 0.0, 0.0), 1.0).is_none());
+    }
+
+    #[test]
+    fn swept_triangle_hits_only_what_lies_on_its_path() {
+        let m = octahedron();
+        let b = TriangleBvh::new(&m);
+        let tri = [P3::new(-0.1, -0.1, 3.0), P3::new(0.1, -0.1, 3.0), P3::new(0.0, 0.1, 3.0)];
+        assert!(!b.hits_swept_triangle(&tri, &V3::zeros()));
+        assert!(!b.hits_swept_triangle(&tri, &V3::new(0.0, 0.0, 1.9)));
+        assert!(b.hits_swept_triangle(&tri, &V3::new(0.0, 0.0, -2.1)));
+        // Swept sideways past the top corner: misses.
+        assert!(!b.hits_swept_triangle(&tri, &V3::new(5.0, 0.0, 0.0)));
+        // A triangle piercing a face.
+        let pierce = [P3::new(0.3, 0.3, 0.0), P3::new(0.3, 0.3, 1.0), P3::new(0.35, 0.3, 1.0)];
+        assert!(b.hits_swept_triangle(&pierce, &V3::zeros()));
+    }
+}
