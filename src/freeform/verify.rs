@@ -1,1 +1,174 @@
-//! Verification of the printable free-form solids.
+//! Verification of the printable free-form solids: does a solid keep its clearance from the
+//! object, and can the object slide out of it along a direction?
+//!
+//! Both checks are exact up to floating point, not sampled: surfaces are tested triangle against
+//! triangle with separating axes ([`TriangleBvh::hits_swept_triangle`]). The slide test sweeps
+//! every object triangle along the whole path, so a collision anywhere on the way is found no
+//! matter how thin the obstacle. Containment (one body wholly inside the other) is checked with
+//! pseudo-normal inside tests at the start position; a translation that never makes the surfaces
+//! touch cannot change it.
+
+use super::bvh::TriangleBvh;
+use crate::mesh::Mesh;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// What [`clearance_report`] measured between an object and a solid (both closed meshes).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ClearanceReport {
+    /// Some object triangle touches or crosses some solid triangle.
+    pub surfaces_intersect: bool,
+    /// Solid vertices lying inside the object.
+    pub solid_vertices_inside_object: usize,
+    /// Object vertices lying inside the solid.
+    pub object_vertices_inside_solid: usize,
+    /// Smallest distance from a solid vertex to the object surface or from an object vertex to
+    /// the solid surface, mm (a vertex-based upper bound of the true surface gap).
+    pub min_vertex_gap_mm: f64,
+}
+
+impl ClearanceReport {
+    /// True when the bodies do not overlap and every vertex keeps at least half the clearance
+    /// (the level-set mesher may cut the nominal gap by a fraction of its resolution).
+    pub fn ok(&self, clearance_mm: f64) -> bool {
+        !self.surfaces_intersect
+            && self.solid_vertices_inside_object == 0
+            && self.object_vertices_inside_solid == 0
+            && self.min_vertex_gap_mm >= 0.5 * clearance_mm
+    }
+}
+
+/// Measures how `solid` sits against `object`: surface intersections, vertices inside the other
+/// body and the smallest vertex-to-surface gap.
+pub fn clearance_report(object: &Mesh, solid: &Mesh) -> ClearanceReport {
+    let ob = TriangleBvh::new(object);
+    let sb = TriangleBvh::new(solid);
+    clearance_report_with(&ob, object, &sb, solid)
+}
+
+fn clearance_report_with(ob: &TriangleBvh, object: &Mesh, sb: &TriangleBvh, solid: &Mesh) -> ClearanceReport {
+    let surfaces_intersect =
+        (0..solid.triangles.len()).into_par_iter().any(|t| ob.hits_swept_triangle(&solid.corners(t), &Vector3::zeros()));
+    let gaps = |tree: &TriangleBvh, pts: &Mesh| -> (usize, f64) {
+        pts.vertices
+            .par_iter()
+            .map(|p| match tree.signed_distance(p, f64::INFINITY) {
+                Some(d) => ((d < 0.0) as usize, d.abs()),
+                None => (0, f64::INFINITY),
+            })
+            .reduce(|| (0, f64::INFINITY), |a, b| (a.0 + b.0, a.1.min(b.1)))
+    };
+    let (solid_in, gap_s) = gaps(ob, solid);
+    let (object_in, gap_o) = gaps(sb, object);
+    ClearanceReport {
+        surfaces_intersect,
+        solid_vertices_inside_object: solid_in,
+        object_vertices_inside_solid: object_in,
+        min_vertex_gap_mm: gap_s.min(gap_o),
+    }
+}
+
+/// True when `solid` does not overlap `object` and keeps at least half of `clearance_mm` from it
+/// at every vertex (see [`ClearanceReport::ok`]).
+pub fn clearance_ok(object: &Mesh, solid: &Mesh, clearance_mm: f64) -> bool {
+    clearance_report(object, solid).ok(clearance_mm)
+}
+
+/// How far the object must travel along `direction` until its extent along that direction has
+/// fully left the solid's extent (plus 1 mm): beyond that no collision is possible.
+pub fn escape_distance(object: &Mesh, solid: &Mesh, direction: &Vector3<f64>) -> f64 {
+    let Some(d) = direction.try_normalize(1e-12) else {
+        return 0.0;
+    };
+    let lo_obj = object.vertices.iter().map(|p| p.coords.dot(&d)).fold(f64::INFINITY, f64::min);
+    let hi_sol = solid.vertices.iter().map(|p| p.coords.dot(&d)).fold(f64::NEG_INFINITY, f64::max);
+    (hi_sol - lo_obj).max(0.0) + 1.0
+}
+
+/// True when the object, translated along `direction` (any length; normalised here) by up to
+/// `distance_mm`, never touches the solid. Exact swept test: each object triangle swept over the
+/// whole path is tested against the solid's triangles, plus a containment test at the start.
+/// A zero direction or a non-positive distance tests the start position only.
+pub fn slides_out(object: &Mesh, solid: &Mesh, direction: &Vector3<f64>, distance_mm: f64) -> bool {
+    let sb = TriangleBvh::new(solid);
+    let ob = TriangleBvh::new(object);
+    slides_out_with(&ob, object, &sb, solid, direction, distance_mm)
+}
+
+/// [`slides_out`] with prebuilt trees (the object's tree is reused across many candidate parts).
+pub fn slides_out_with(
+    ob: &TriangleBvh,
+    object: &Mesh,
+    sb: &TriangleBvh,
+    solid: &Mesh,
+    direction: &Vector3<f64>,
+    distance_mm: f64,
+) -> bool {
+    let sweep = match direction.try_normalize(1e-12) {
+        Some(d) if distance_mm > 0.0 => d * distance_mm,
+        _ => Vector3::zeros(),
+    };
+    if object.vertices.iter().take(1).any(|p| sb.contains(p)) || solid.vertices.iter().take(1).any(|p| ob.contains(p)) {
+        return false;
+    }
+    !(0..object.triangles.len()).into_par_iter().any(|t| sb.hits_swept_triangle(&object.corners(t), &sweep))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix4, Point3};
+
+    fn cube(min: [f64; 3], max: [f64; 3]) -> Mesh {
+        let v = (0..8)
+            .map(|i| {
+                Point3::new(
+                    if i & 1 == 0 { min[0] } else { max[0] },
+                    if i & 2 == 0 { min[1] } else { max[1] },
+                    if i & 4 == 0 { min[2] } else { max[2] },
+                )
+            })
+            .collect();
+        let t = vec![
+            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+            [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+        ];
+        Mesh::new(v, t)
+    }
+
+    #[test]
+    fn a_block_beside_the_object_keeps_its_clearance_and_an_overlapping_one_does_not() {
+        let object = cube([0.0; 3], [10.0; 3]);
+        let beside = cube([10.5, 0.0, 0.0], [13.0, 10.0, 10.0]);
+        let r = clearance_report(&object, &beside);
+        assert!(!r.surfaces_intersect);
+        assert!((r.min_vertex_gap_mm - 0.5).abs() < 1e-9);
+        assert!(r.ok(0.5) && !r.ok(1.5));
+        let overlapping = cube([9.0, 2.0, 2.0], [13.0, 8.0, 8.0]);
+        assert!(!clearance_ok(&object, &overlapping, 0.2));
+        // Wholly inside: no surface crossing, caught by the containment count.
+        let inner = cube([2.0; 3], [3.0; 3]);
+        let r = clearance_report(&object, &inner);
+        assert!(!r.surfaces_intersect && r.solid_vertices_inside_object == 8 && !r.ok(0.2));
+    }
+
+    #[test]
+    fn an_object_slides_away_from_a_block_but_not_through_it() {
+        let object = cube([0.0; 3], [10.0; 3]);
+        let wall = cube([10.5, -5.0, -5.0], [11.0, 15.0, 15.0]);
+        assert!(slides_out(&object, &wall, &Vector3::new(-1.0, 0.0, 0.0), 50.0));
+        // Up: the wall's x-range is never entered.
+        assert!(slides_out(&object, &wall, &Vector3::new(0.0, 0.0, 1.0), 50.0));
+        // A short push towards the wall stops just short of it; a longer one hits it.
+        assert!(slides_out(&object, &wall, &Vector3::new(1.0, 0.0, 0.0), 0.4));
+        assert!(!slides_out(&object, &wall, &Vector3::new(1.0, 0.0, 0.0), 0.6));
+        // Sliding sideways along the wall's face never touches it...
+        let tall = cube([10.5, -5.0, -100.0], [11.0, 15.0, 100.0]);
+        assert!(slides_out(&object, &tall, &Vector3::new(0.0, 0.0, 1.0), 50.0));
+        // ...but moving into it does, even though the wall is thinner than a big step.
+        assert!(!slides_out(&object, &tall, &Vector3::new(1.0, 0.0, 0.0), 50.0));
+        let moved = object.transformed(&Matrix4::new_translation(&Vector3::new(0.0, 0.0, 3.0)));
+        assert!((escape_distance(&moved, &wall, &Vector3::new(0.0, 0.0, 2.0)) - 13.0).abs() < 1e-9);
+    }
+}
