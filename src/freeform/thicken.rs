@@ -1,1 +1,374 @@
 //! Thickening a chosen shell of surface triangles into a printable solid.
+//!
+//! The solid is the level set of one field, meshed by manifold's marching tetrahedra
+//! ([`Solid::level_set`]), so it is watertight and manifold by construction:
+//!
+//! ```text
+//! f(p) = min( t/2 - |phi(p) - (c + t/2)| ,  g(q(p)) )
+//! ```
+//!
+//! * `phi` is the signed distance to the object (BVH nearest point, sign by pseudo-normals), so
+//!   the first term is positive exactly in the layer `c <= phi <= c + t` (clearance `c`,
+//!   thickness `t`);
+//! * `q(p)` is the nearest object point and `g` a smooth function on the object surface,
+//!   positive on the (smoothed) patch: the geodesic (Dijkstra) signed distance to the patch's
+//!   boundary, Laplacian-smoothed so the jagged triangle staircase becomes a smooth curve. The
+//!   cut `g = 0` is therefore normal to the object's surface, giving a clean rim.
+//!
+//! Far from the object (beyond the layer plus two grid cells) the field is a constant negative
+//! value, so those grid points cost one pruned BVH descent each.
+
+use super::bvh::TriangleBvh;
+use crate::manifold::{ManifoldError, Solid};
+use crate::mesh::{Aabb, Mesh};
+use nalgebra::{Point3, Vector3};
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap};
+
+/// How a shell is turned into a solid.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ShellSolidOptions {
+    /// Wall thickness of the solid, mm.
+    pub thickness_mm: f64,
+    /// Gap left between the object and the solid's inner face, mm.
+    pub clearance_mm: f64,
+    /// Grid spacing of the mesher (about the output edge length), mm; at most half the thickness.
+    pub resolution_mm: f64,
+    /// Radius over which the patch boundary is smoothed, mm (0 keeps the triangle staircase).
+    pub smoothing: f64,
+}
+
+impl Default for ShellSolidOptions {
+    fn default() -> Self {
+        ShellSolidOptions { thickness_mm: 3.0, clearance_mm: 0.2, resolution_mm: 1.0, smoothing: 3.0 }
+    }
+}
+
+/// Why a shell could not be turned into (printable parts of) a solid.
+#[derive(Debug, thiserror::Error)]
+pub enum SolidError {
+    /// The object mesh has no triangles or has non-finite coordinates.
+    #[error("the object mesh is unusable: {0}; load it with mesh::io::load, which rejects such meshes")]
+    BadObject(String),
+    /// No triangle was chosen.
+    #[error("the shell is empty: choose at least one triangle of the object")]
+    EmptyShell,
+    /// A chosen triangle index does not exist.
+    #[error("shell triangle {index} does not exist: the object has {triangles} triangles")]
+    TriangleOutOfRange {
+        /// The bad index.
+        index: usize,
+        /// Triangles of the object.
+        triangles: usize,
+    },
+    /// An option is out of range.
+    #[error("option {name} = {value} is invalid: {fix}")]
+    BadOption {
+        /// The option's name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What would be valid.
+        fix: String,
+    },
+    /// The mesher produced nothing (the smoothed patch vanished).
+    #[error("the shell solid came out empty: the patch is too small or too thin for smoothing {smoothing} mm; choose more triangles or reduce the smoothing")]
+    Vanished {
+        /// The smoothing radius used.
+        smoothing: f64,
+    },
+    /// The result is not a printable solid.
+    #[error("the shell solid is not printable ({0}); try a finer resolution_mm")]
+    NotPrintable(String),
+    /// A manifold operation failed.
+    #[error(transparent)]
+    Geometry(#[from] ManifoldError),
+    /// A split plane is unusable.
+    #[error("split plane is invalid: {0}")]
+    BadPlane(String),
+    /// The plane does not cut the solid into two parts.
+    #[error("the plane does not cut the solid into two parts ({0}); move the plane through the shell")]
+    PlaneMissesSolid(String),
+    /// A part has no collision-free way off the object.
+    #[error("split part {part} cannot be removed: no tested direction in its half-space lets it slide off the object ({tried} directions tried); choose another split plane")]
+    PartStuck {
+        /// Index of the part (0: the plane normal's side).
+        part: usize,
+        /// Directions tried.
+        tried: usize,
+    },
+}
+
+/// A smooth function on the object surface: signed distance (mm) to the patch boundary,
+/// positive inside the patch, one value per welded vertex.
+pub(crate) struct SurfaceRegion {
+    /// Welded vertex id of every corner of every object triangle.
+    corner_ids: Vec<[u32; 3]>,
+    /// Value per welded vertex.
+    values: Vec<f64>,
+}
+
+impl SurfaceRegion {
+    /// Builds the region from a triangle set; `smoothing` is the radius (mm) of the smoothing.
+    pub(crate) fn new(object: &Mesh, shell: &[usize], smoothing: f64) -> Self {
+        let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
+        let vid: Vec<u32> = object
+            .vertices
+            .iter()
+            .map(|p| {
+                let n = ids.len() as u32;
+                *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
+            })
+            .collect();
+        let nv = ids.len();
+        let mut pos = vec![Point3::origin(); nv];
+        for (i, p) in object.vertices.iter().enumerate() {
+            pos[vid[i] as usize] = *p;
+        }
+        let corner_ids: Vec<[u32; 3]> =
+            object.triangles.iter().map(|t| [vid[t[0] as usize], vid[t[1] as usize], vid[t[2] as usize]]).collect();
+        let mut in_patch = vec![false; object.triangles.len()];
+        for &t in shell {
+            in_patch[t] = true;
+        }
+        // Per vertex: touches a patch triangle / touches a non-patch triangle.
+        let mut touches = vec![(false, false); nv];
+        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nv];
+        for (t, c) in corner_ids.iter().enumerate() {
+            for k in 0..3 {
+                let v = c[k] as usize;
+                if in_patch[t] {
+                    touches[v].0 = true;
+                } else {
+                    touches[v].1 = true;
+                }
+                let w = c[(k + 1) % 3];
+                adj[v].push(w);
+                adj[w as usize].push(c[k]);
+            }
+        }
+        for a in &mut adj {
+            a.sort_unstable();
+            a.dedup();
+        }
+        // Multi-source Dijkstra from the boundary vertices.
+        let mut dist = vec![f64::INFINITY; nv];
+        let mut heap = BinaryHeap::new();
+        for v in 0..nv {
+            if touches[v].0 && touches[v].1 {
+                dist[v] = 0.0;
+                heap.push(Reverse((0u64, v as u32)));
+            }
+        }
+        while let Some(Reverse((dbits, v))) = heap.pop() {
+            let d = f64::from_bits(dbits);
+            if d > dist[v as usize] {
+                continue;
+            }
+            for &w in &adj[v as usize] {
+                let nd = d + (pos[w as usize] - pos[v as usize]).norm();
+                if nd < dist[w as usize] {
+                    dist[w as usize] = nd;
+                    heap.push(Reverse((nd.to_bits(), w)));
+                }
+            }
+        }
+        // Vertices in components without a boundary: wholly inside or outside the patch.
+        let far = 1e6;
+        let mut values: Vec<f64> = (0..nv)
+            .map(|v| {
+                let d = if dist[v].is_finite() { dist[v] } else { far };
+                if touches[v].0 && !touches[v].1 {
+                    d
+                } else if touches[v].0 {
+                    0.0
+                } else {
+                    -d
+                }
+            })
+            .collect();
+        // Laplacian smoothing: spreads over about h * sqrt(iterations / 2) for edge length h.
+        let (mut sum, mut cnt) = (0.0, 0usize);
+        for (v, a) in adj.iter().enumerate() {
+            for &w in a {
+                sum += (pos[w as usize] - pos[v]).norm();
+                cnt += 1;
+            }
+        }
+        let h = if cnt > 0 { sum / cnt as f64 } else { 1.0 };
+        let iterations = if smoothing > 0.0 { (2.0 * (smoothing / h).powi(2)).ceil().min(600.0) as usize } else { 0 };
+        let mut next = values.clone();
+        for _ in 0..iterations {
+            for v in 0..nv {
+                if adj[v].is_empty() || values[v].abs() >= far * 0.5 {
+                    continue;
+                }
+                let mean = adj[v].iter().map(|&w| values[w as usize].clamp(-far, far)).sum::<f64>() / adj[v].len() as f64;
+                next[v] = 0.5 * values[v] + 0.5 * mean;
+            }
+            std::mem::swap(&mut values, &mut next);
+        }
+        SurfaceRegion { corner_ids, values }
+    }
+
+    /// The value at a point of triangle `t` with barycentric coordinates `bary`.
+    pub(crate) fn at(&self, t: usize, bary: &[f64; 3]) -> f64 {
+        let c = &self.corner_ids[t];
+        bary[0] * self.values[c[0] as usize] + bary[1] * self.values[c[1] as usize] + bary[2] * self.values[c[2] as usize]
+    }
+
+    /// True when some corner of triangle `t` lies in the (smoothed) region.
+    pub(crate) fn touches(&self, t: usize) -> bool {
+        self.corner_ids[t].iter().any(|&v| self.values[v as usize] > 0.0)
+    }
+}
+
+fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Result<(), SolidError> {
+    if object.triangles.is_empty() {
+        return Err(SolidError::BadObject("it has no triangles".into()));
+    }
+    if object.vertices.iter().any(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite())) {
+        return Err(SolidError::BadObject("it has NaN or infinite coordinates".into()));
+    }
+    if let Some(&bad) = object.triangles.iter().flatten().find(|&&i| i as usize >= object.vertices.len()) {
+        return Err(SolidError::BadObject(format!("vertex index {bad} is out of range")));
+    }
+    if shell.is_empty() {
+        return Err(SolidError::EmptyShell);
+    }
+    if let Some(&index) = shell.iter().find(|&&t| t >= object.triangles.len()) {
+        return Err(SolidError::TriangleOutOfRange { index, triangles: object.triangles.len() });
+    }
+    let t = opts.thickness_mm;
+    if !(t.is_finite() && t > 0.0) {
+        return Err(SolidError::BadOption { name: "thickness_mm", value: t, fix: "must be a positive length".into() });
+    }
+    let c = opts.clearance_mm;
+    if !(c.is_finite() && c >= 0.0) {
+        return Err(SolidError::BadOption { name: "clearance_mm", value: c, fix: "must be zero or positive".into() });
+    }
+    let r = opts.resolution_mm;
+    if !(r.is_finite() && r > 0.0 && r <= 0.5 * t) {
+        return Err(SolidError::BadOption {
+            name: "resolution_mm",
+            value: r,
+            fix: format!("must be positive and at most half the thickness ({} mm)", 0.5 * t),
+        });
+    }
+    let s = opts.smoothing;
+    if !(s.is_finite() && s >= 0.0) {
+        return Err(SolidError::BadOption { name: "smoothing", value: s, fix: "must be zero or a positive radius in mm".into() });
+    }
+    Ok(())
+}
+
+/// Thickens the shell `shell_triangles` (indices into `object.triangles`) into a watertight
+/// solid lying between `clearance_mm` and `clearance_mm + thickness_mm` from the object's
+/// surface over the smoothed patch. `object` should be closed and outward-oriented (the inside
+/// test uses its pseudo-normals). Components smaller than 2 % of the largest are dropped.
+pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
+    check_inputs(object, shell_triangles, opts)?;
+    let bvh = TriangleBvh::new(object);
+    let region = SurfaceRegion::new(object, shell_triangles, opts.smoothing);
+    let solid = shell_level_set(&bvh, &region, object, opts)?;
+    let mut parts: Vec<Solid> = solid.decompose();
+    let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
+    parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
+    let mut mesh = Mesh::default();
+    for p in &parts {
+        mesh.append(&p.to_mesh());
+    }
+    if mesh.is_empty() {
+        return Err(SolidError::Vanished { smoothing: opts.smoothing });
+    }
+    let report = crate::mesh::check::inspect(&mesh);
+    if let Some(p) = report.problems() {
+        return Err(SolidError::NotPrintable(p));
+    }
+    Ok(mesh)
+}
+
+/// Meshes the shell field (see the module docs) with manifold's level set.
+fn shell_level_set(bvh: &TriangleBvh, region: &SurfaceRegion, object: &Mesh, opts: &ShellSolidOptions) -> Result<Solid, SolidError> {
+    let (c, t, res) = (opts.clearance_mm, opts.thickness_mm, opts.resolution_mm);
+    let margin = 2.0 * res;
+    let reach = c + t + margin;
+    let mut bounds = Aabb::empty();
+    for tri in 0..object.triangles.len() {
+        if region.touches(tri) {
+            for p in object.corners(tri) {
+                bounds.grow(&p);
+            }
+        }
+    }
+    if bounds.is_empty() {
+        return Err(SolidError::Vanished { smoothing: opts.smoothing });
+    }
+    let grow = Vector3::repeat(reach);
+    let bounds = Aabb { min: bounds.min - grow, max: bounds.max + grow };
+    let mid = c + 0.5 * t;
+    let field = |q: [f64; 3]| -> f64 {
+        let p = Point3::new(q[0], q[1], q[2]);
+        let Some(n) = bvh.nearest(&p, reach) else {
+            return -margin;
+        };
+        let outside = bvh.pseudo_normal(&n).dot(&(p - n.point)) >= 0.0;
+        let phi = if outside { n.distance } else { -n.distance };
+        let layer = 0.5 * t - (phi - mid).abs();
+        if layer <= -margin {
+            return layer;
+        }
+        layer.min(region.at(n.triangle, &n.bary))
+    };
+    Ok(Solid::level_set(field, bounds, res, 0.0)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat 2x2 grid of unit squares in z=0 (open sheet), for the region function.
+    fn sheet(n: usize) -> Mesh {
+        let mut m = Mesh::default();
+        for j in 0..=n {
+            for i in 0..=n {
+                m.vertices.push(Point3::new(i as f64, j as f64, 0.0));
+            }
+        }
+        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        for j in 0..n {
+            for i in 0..n {
+                m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn region_is_positive_inside_the_patch_and_negative_outside() {
+        let m = sheet(20);
+        // Patch: the left half (x < 10).
+        let patch: Vec<usize> = (0..m.triangles.len()).filter(|&t| m.barycentre(t).x < 10.0).collect();
+        let r = SurfaceRegion::new(&m, &patch, 2.0);
+        let inside = m.triangles.iter().position(|t| t.iter().all(|&v| m.vertices[v as usize].x <= 4.0)).unwrap();
+        let outside = m.triangles.iter().position(|t| t.iter().all(|&v| m.vertices[v as usize].x >= 16.0)).unwrap();
+        assert!(r.at(inside, &[1.0 / 3.0; 3]) > 4.0);
+        assert!(r.at(outside, &[1.0 / 3.0; 3]) < -4.0);
+        // The straight boundary stays at x = 10 after smoothing (a linear field is harmonic).
+        let on = m.vertices.iter().position(|p| p.x == 10.0 && p.y == 10.0).unwrap();
+        // No duplicate positions in the sheet: welded ids equal vertex indices.
+        let v = r.values[on];
+        assert!(v.abs() < 0.3, "{v}");
+    }
+
+    #[test]
+    fn options_out_of_range_are_rejected_with_the_option_named() {
+        let m = sheet(2);
+        let o = ShellSolidOptions { resolution_mm: 2.0, ..Default::default() };
+        let e = solidify(&m, &[0], &o).unwrap_err().to_string();
+        assert!(e.contains("resolution_mm"), "{e}");
+        assert!(matches!(solidify(&m, &[], &Default::default()), Err(SolidError::EmptyShell)));
+        assert!(matches!(solidify(&m, &[99], &Default::default()), Err(SolidError::TriangleOutOfRange { index: 99, .. })));
+    }
+}
