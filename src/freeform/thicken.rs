@@ -15,15 +15,22 @@
 //!   boundary, Laplacian-smoothed so the jagged triangle staircase becomes a smooth curve. The
 //!   cut `g = 0` is therefore normal to the object's surface, giving a clean rim.
 //!
+//! Where the object's triangles are larger than half the smoothing radius, the surface is first
+//! refined near the patch boundary ([`super::refine`]) so `g` can resolve a smooth curve.
+//!
 //! Far from the object (beyond the layer plus two grid cells) the field is a constant negative
 //! value, so those grid points cost one pruned BVH descent each.
 
 use super::bvh::TriangleBvh;
+use super::refine::refine_near_boundary;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
 use nalgebra::{Point3, Vector3};
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
+
+/// Refinement stops at this many triangles (bounds memory and time on huge inputs).
+const MAX_REFINED_TRIANGLES: usize = 400_000;
 
 /// How a shell is turned into a solid.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -268,9 +275,17 @@ fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Res
 /// test uses its pseudo-normals). Components smaller than 2 % of the largest are dropped.
 pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
     check_inputs(object, shell_triangles, opts)?;
-    let bvh = TriangleBvh::new(object);
-    let region = SurfaceRegion::new(object, shell_triangles, opts.smoothing);
-    let solid = shell_level_set(&bvh, &region, object, opts)?;
+    let (surface, patch) = if opts.smoothing > 0.0 {
+        let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
+        let r = refine_near_boundary(object, shell_triangles, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
+        let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
+        (r.mesh, patch)
+    } else {
+        (object.clone(), shell_triangles.to_vec())
+    };
+    let bvh = TriangleBvh::new(&surface);
+    let region = SurfaceRegion::new(&surface, &patch, opts.smoothing);
+    let solid = shell_level_set(&bvh, &region, &surface, opts)?;
     let mut parts: Vec<Solid> = solid.decompose();
     let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
     parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
