@@ -1,1 +1,138 @@
-//! Integration tests: solids.
+//! Integration tests: solids (free-form shells thickened into printable solids, verified,
+//! split into removable parts with snap-fits).
+
+use crate::common;
+use autoconnect::freeform::thicken::{solidify, ShellSolidOptions};
+use autoconnect::freeform::verify::{clearance_report, escape_distance, slides_out};
+use autoconnect::manifold::Solid;
+use autoconnect::mesh::{check, io, Mesh};
+use nalgebra::{Matrix4, Vector3};
+use std::f64::consts::PI;
+use std::time::Instant;
+
+fn sphere(r: f64) -> Mesh {
+    Solid::sphere(r, 96).unwrap().to_mesh()
+}
+
+fn cube(a: f64) -> Mesh {
+    // 12 triangles: solidify refines them near the patch boundary itself.
+    Solid::cube([a; 3], true).unwrap().to_mesh()
+}
+
+fn mug() -> Mesh {
+    io::load(&common::shared_mesh("public/mug.obj")).unwrap().transformed(&Matrix4::new_scaling(10.0))
+}
+
+fn printable(m: &Mesh) {
+    let r = check::inspect(m);
+    assert!(r.printable(), "not printable: {:?}", r.problems());
+}
+
+fn select(m: &Mesh, keep: impl Fn(usize) -> bool) -> Vec<usize> {
+    (0..m.triangles.len()).filter(|&t| keep(t)).collect()
+}
+
+#[test]
+fn a_sphere_cap_thickens_into_a_spherical_shell_cap_of_the_right_volume() {
+    let r = 20.0;
+    let s = sphere(r);
+    let patch = select(&s, |t| s.barycentre(t).z > 0.5 * r);
+    // The cap's solid angle, from the chosen triangles' own area.
+    let omega = patch.iter().map(|&t| s.triangle_area(t)).sum::<f64>() / (r * r);
+    let opts = ShellSolidOptions { resolution_mm: 0.75, ..Default::default() };
+    let (c, th) = (opts.clearance_mm, opts.thickness_mm);
+    let expected = omega / 3.0 * ((r + c + th).powi(3) - (r + c).powi(3));
+    let solid = solidify(&s, &patch, &opts).unwrap();
+    printable(&solid);
+    assert_eq!(check::inspect(&solid).genus, 0);
+    assert_eq!(Solid::from_mesh(&solid).unwrap().genus(), 0);
+    let v = solid.volume();
+    assert!((v / expected - 1.0).abs() < 0.04, "volume {v:.0} vs expected {expected:.0} mm^3");
+    // It lies in the layer: bbox from the cap rim up to r + c + t.
+    let b = solid.bbox();
+    assert!((b.max.z - (r + c + th)).abs() < 0.3, "top {}", b.max.z);
+    assert!(b.min.z > 0.4 * r && b.min.z < 0.6 * (r + c + th), "rim {}", b.min.z);
+    let rep = clearance_report(&s, &solid);
+    assert!(rep.ok(c), "{rep:?}");
+    // The sphere drops out of the cap downwards but cannot move up into it.
+    assert!(slides_out(&s, &solid, &Vector3::new(0.0, 0.0, -1.0), escape_distance(&s, &solid, &-Vector3::z())));
+    assert!(!slides_out(&s, &solid, &Vector3::new(0.0, 0.0, 1.0), 5.0));
+}
+
+/// Layer volume of a cup (5 faces) around a cube of side `a` between offsets `r1` and `r2`
+/// (Steiner's formula restricted to the faces, edges and corners the cup covers); `top_edges`
+/// is the fraction of the four rim edges' rounded wedge that belongs to the cup.
+fn cup_volume(a: f64, r1: f64, r2: f64, top_edges: f64) -> f64 {
+    let faces = 5.0 * a * a * (r2 - r1);
+    let edge = PI / 4.0 * a * (r2 * r2 - r1 * r1);
+    let corner = PI / 6.0 * (r2.powi(3) - r1.powi(3));
+    faces + (8.0 + 4.0 * top_edges) * edge + 4.0 * corner
+}
+
+#[test]
+fn a_cubes_bottom_and_sides_thicken_into_a_cup_the_cube_slides_out_of_upwards() {
+    let a = 20.0;
+    let cube = cube(a);
+    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
+    let opts = ShellSolidOptions::default();
+    let solid = solidify(&cube, &cup, &opts).unwrap();
+    printable(&solid);
+    assert_eq!(check::inspect(&solid).genus, 0);
+    let v = solid.volume();
+    let (r1, r2) = (opts.clearance_mm, opts.clearance_mm + opts.thickness_mm);
+    let (lo, hi) = (cup_volume(a, r1, r2, 0.0), cup_volume(a, r1, r2, 0.5));
+    assert!(v > 0.97 * lo && v < 1.03 * hi, "cup volume {v:.0} outside [{lo:.0}, {hi:.0}]");
+    // Open at the top: nothing above the cube's top face plus the rim rounding.
+    assert!(solid.bbox().max.z < 0.5 * a + 0.5 * opts.thickness_mm, "{:?}", solid.bbox());
+    let rep = clearance_report(&cube, &solid);
+    assert!(rep.ok(opts.clearance_mm), "{rep:?}");
+    let up = Vector3::z();
+    assert!(slides_out(&cube, &solid, &up, escape_distance(&cube, &solid, &up)));
+    assert!(!slides_out(&cube, &solid, &-up, 2.0));
+    assert!(!slides_out(&cube, &solid, &Vector3::x(), 2.0));
+}
+
+#[test]
+fn a_shell_that_wraps_over_the_top_does_not_let_the_cube_slide_out_upwards() {
+    let a = 20.0;
+    let cube = cube(a);
+    // Top and sides: an upside-down cup, then also wrapping under the bottom edge a little.
+    let lid = select(&cube, |t| cube.normal(t).z > -0.5);
+    let solid = solidify(&cube, &lid, &ShellSolidOptions::default()).unwrap();
+    printable(&solid);
+    let up = Vector3::z();
+    assert!(!slides_out(&cube, &solid, &up, escape_distance(&cube, &solid, &up)));
+    assert!(slides_out(&cube, &solid, &-up, escape_distance(&cube, &solid, &-up)));
+}
+
+#[test]
+fn the_lower_half_of_a_real_mug_thickens_into_a_watertight_shell_that_keeps_clear() {
+    let mug = mug();
+    let b = mug.bbox();
+    let zmid = b.center().z;
+    // The lower half of the outside and of the handle's underside: facing down or sideways.
+    let patch = select(&mug, |t| mug.barycentre(t).z < zmid && mug.normal(t).z < 0.2);
+    let opts = ShellSolidOptions::default();
+    let t0 = Instant::now();
+    let solid = solidify(&mug, &patch, &opts).unwrap();
+    let dt = t0.elapsed();
+    printable(&solid);
+    let t1 = Instant::now();
+    let rep = clearance_report(&mug, &solid);
+    let dv = t1.elapsed();
+    eprintln!(
+        "mug lower half: {} of {} triangles -> solid {} triangles, {:.0} mm^3, genus {}, in {:.0} ms; clearance check {:.0} ms: {rep:?}",
+        patch.len(),
+        mug.triangles.len(),
+        solid.triangles.len(),
+        solid.volume(),
+        check::inspect(&solid).genus,
+        dt.as_secs_f64() * 1e3,
+        dv.as_secs_f64() * 1e3
+    );
+    assert!(rep.ok(opts.clearance_mm), "{rep:?}");
+    // Roughly the patch area times the thickness (the offset surface is larger on convex parts).
+    let area: f64 = patch.iter().map(|&t| mug.triangle_area(t)).sum();
+    let v = solid.volume();
+    assert!(v > 0.6 * area * opts.thickness_mm && v < 1.5 * area * opts.thickness_mm, "volume {v:.0} for patch area {area:.0}");
+}

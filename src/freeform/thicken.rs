@@ -113,6 +113,16 @@ pub(crate) struct SurfaceRegion {
     corner_ids: Vec<[u32; 3]>,
     /// Value per welded vertex.
     values: Vec<f64>,
+    /// Position of every welded vertex.
+    positions: Vec<Point3<f64>>,
+    /// Area (a third of the incident triangles' areas) of every welded vertex.
+    areas: Vec<f64>,
+}
+
+/// A uniform hash grid over the region's vertices for kernel-weighted blending in space.
+pub(crate) struct BlendGrid {
+    cell: f64,
+    cells: HashMap<(i64, i64, i64), Vec<u32>>,
 }
 
 impl SurfaceRegion {
@@ -215,7 +225,14 @@ impl SurfaceRegion {
             }
             std::mem::swap(&mut values, &mut next);
         }
-        SurfaceRegion { corner_ids, values }
+        let mut areas = vec![0.0; nv];
+        for (t, c) in corner_ids.iter().enumerate() {
+            let a = object.triangle_area(t) / 3.0;
+            for &v in c {
+                areas[v as usize] += a;
+            }
+        }
+        SurfaceRegion { corner_ids, values, positions: pos, areas }
     }
 
     /// The value at a point of triangle `t` with barycentric coordinates `bary`.
@@ -224,10 +241,51 @@ impl SurfaceRegion {
         bary[0] * self.values[c[0] as usize] + bary[1] * self.values[c[1] as usize] + bary[2] * self.values[c[2] as usize]
     }
 
+    /// Indexes the vertices whose value is within `band` of zero, in cells of `radius`.
+    pub(crate) fn blend_grid(&self, radius: f64, band: f64) -> BlendGrid {
+        let mut cells: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        for (v, p) in self.positions.iter().enumerate() {
+            if self.values[v].abs() <= band && self.areas[v] > 0.0 {
+                cells.entry(cell_of(p, radius)).or_default().push(v as u32);
+            }
+        }
+        BlendGrid { cell: radius, cells }
+    }
+
+    /// The region value blended in space around `p`: the area- and kernel-weighted mean of the
+    /// vertex values within the grid's radius (`None` when no vertex is that close). Unlike the
+    /// value at the nearest surface point it varies across the wedge of space outside a convex
+    /// crease, so a patch boundary running along a crease still gives a crisp cut.
+    pub(crate) fn blended(&self, grid: &BlendGrid, p: &Point3<f64>) -> Option<f64> {
+        let r2 = grid.cell * grid.cell;
+        let (i, j, k) = cell_of(p, grid.cell);
+        let (mut sw, mut swg) = (0.0, 0.0);
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                for dk in -1..=1 {
+                    let Some(list) = grid.cells.get(&(i + di, j + dj, k + dk)) else { continue };
+                    for &v in list {
+                        let d2 = (self.positions[v as usize] - p).norm_squared();
+                        if d2 < r2 {
+                            let w = self.areas[v as usize] * (1.0 - d2 / r2).powi(3);
+                            sw += w;
+                            swg += w * self.values[v as usize];
+                        }
+                    }
+                }
+            }
+        }
+        (sw > 0.0).then(|| swg / sw)
+    }
+
     /// True when some corner of triangle `t` lies in the (smoothed) region.
     pub(crate) fn touches(&self, t: usize) -> bool {
         self.corner_ids[t].iter().any(|&v| self.values[v as usize] > 0.0)
     }
+}
+
+fn cell_of(p: &Point3<f64>, cell: f64) -> (i64, i64, i64) {
+    ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64)
 }
 
 fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Result<(), SolidError> {
@@ -285,26 +343,73 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
     };
     let bvh = TriangleBvh::new(&surface);
     let region = SurfaceRegion::new(&surface, &patch, opts.smoothing);
-    let solid = shell_level_set(&bvh, &region, &surface, opts)?;
-    let mut parts: Vec<Solid> = solid.decompose();
-    let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
-    parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
-    let mut mesh = Mesh::default();
-    for p in &parts {
-        mesh.append(&p.to_mesh());
+    // Marching tetrahedra may snap two sheets onto one position where the field's zero sets
+    // nearly touch (a manifold mesh by index, not by position, which slicers reject); such
+    // coincidences depend on the grid, so a shifted grid is tried before giving up.
+    let mut last = String::new();
+    for shift in [0.0, 0.37, 0.61] {
+        let solid = shell_level_set(&bvh, &region, &surface, opts, shift * opts.resolution_mm)?;
+        let mut parts: Vec<Solid> = solid.decompose();
+        let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
+        parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
+        let mut mesh = Mesh::default();
+        for p in &parts {
+            mesh.append(&p.to_mesh());
+        }
+        if mesh.is_empty() {
+            return Err(SolidError::Vanished { smoothing: opts.smoothing });
+        }
+        unpinch(&mut mesh, 1e-3);
+        match crate::mesh::check::inspect(&mesh).problems() {
+            None => return Ok(mesh),
+            Some(p) => last = p,
+        }
     }
-    if mesh.is_empty() {
-        return Err(SolidError::Vanished { smoothing: opts.smoothing });
+    Err(SolidError::NotPrintable(last))
+}
+
+/// Separates distinct vertices that sit at exactly the same position (sheets the mesher pinched
+/// together at one point): each moves `offset` mm towards the centre of its own incident
+/// triangles, so the mesh is manifold by position too, as STL readers and slicers judge it.
+fn unpinch(mesh: &mut Mesh, offset: f64) {
+    let mut by_pos: HashMap<[u64; 3], Vec<u32>> = HashMap::new();
+    for (i, p) in mesh.vertices.iter().enumerate() {
+        by_pos.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_default().push(i as u32);
     }
-    let report = crate::mesh::check::inspect(&mesh);
-    if let Some(p) = report.problems() {
-        return Err(SolidError::NotPrintable(p));
+    let shared: Vec<Vec<u32>> = by_pos.into_values().filter(|v| v.len() > 1).collect();
+    if shared.is_empty() {
+        return;
     }
-    Ok(mesh)
+    let mut centre = vec![(Vector3::zeros(), 0usize); mesh.vertices.len()];
+    for t in 0..mesh.triangles.len() {
+        let b = mesh.barycentre(t).coords;
+        for &v in &mesh.triangles[t] {
+            centre[v as usize].0 += b;
+            centre[v as usize].1 += 1;
+        }
+    }
+    for group in shared {
+        for v in group {
+            let (sum, n) = centre[v as usize];
+            if n == 0 {
+                continue;
+            }
+            let p = mesh.vertices[v as usize];
+            if let Some(dir) = (sum / n as f64 - p.coords).try_normalize(1e-12) {
+                mesh.vertices[v as usize] = p + dir * offset;
+            }
+        }
+    }
 }
 
 /// Meshes the shell field (see the module docs) with manifold's level set.
-fn shell_level_set(bvh: &TriangleBvh, region: &SurfaceRegion, object: &Mesh, opts: &ShellSolidOptions) -> Result<Solid, SolidError> {
+fn shell_level_set(
+    bvh: &TriangleBvh,
+    region: &SurfaceRegion,
+    object: &Mesh,
+    opts: &ShellSolidOptions,
+    shift: f64,
+) -> Result<Solid, SolidError> {
     let (c, t, res) = (opts.clearance_mm, opts.thickness_mm, opts.resolution_mm);
     let margin = 2.0 * res;
     let reach = c + t + margin;
@@ -320,8 +425,14 @@ fn shell_level_set(bvh: &TriangleBvh, region: &SurfaceRegion, object: &Mesh, opt
         return Err(SolidError::Vanished { smoothing: opts.smoothing });
     }
     let grow = Vector3::repeat(reach);
-    let bounds = Aabb { min: bounds.min - grow, max: bounds.max + grow };
+    let shift = Vector3::new(shift, 0.7 * shift, 0.4 * shift);
+    let bounds = Aabb { min: bounds.min - grow - shift, max: bounds.max + grow };
     let mid = c + 0.5 * t;
+    // Near the patch boundary the region value comes from a kernel blend in space (see
+    // `SurfaceRegion::blended`); farther inside or outside the nearest point's value keeps its sign.
+    let radius = reach;
+    let band = 2.0 * radius + res;
+    let grid = region.blend_grid(radius, 2.0 * band);
     let field = |q: [f64; 3]| -> f64 {
         let p = Point3::new(q[0], q[1], q[2]);
         let Some(n) = bvh.nearest(&p, reach) else {
@@ -333,7 +444,9 @@ fn shell_level_set(bvh: &TriangleBvh, region: &SurfaceRegion, object: &Mesh, opt
         if layer <= -margin {
             return layer;
         }
-        layer.min(region.at(n.triangle, &n.bary))
+        let g = region.at(n.triangle, &n.bary);
+        let g = if g.abs() > band { g } else { region.blended(&grid, &p).unwrap_or(g) };
+        layer.min(g)
     };
     Ok(Solid::level_set(field, bounds, res, 0.0)?)
 }
@@ -385,5 +498,32 @@ mod tests {
         assert!(e.contains("resolution_mm"), "{e}");
         assert!(matches!(solidify(&m, &[], &Default::default()), Err(SolidError::EmptyShell)));
         assert!(matches!(solidify(&m, &[99], &Default::default()), Err(SolidError::TriangleOutOfRange { index: 99, .. })));
+    }
+}
+#[cfg(test)]
+mod debug_tests {
+    use super::*;
+    #[test]
+    fn debug_cube() {
+        let cube = Solid::cube([20.0; 3], true).unwrap().to_mesh();
+        let cup: Vec<usize> = (0..cube.triangles.len()).filter(|&t| cube.normal(t).z < 0.5).collect();
+        let opts = ShellSolidOptions::default();
+        let r = refine_near_boundary(&cube, &cup, 1.5, 7.5, 400000);
+        let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
+        let bvh = TriangleBvh::new(&r.mesh);
+        let region = SurfaceRegion::new(&r.mesh, &patch, 3.0);
+        let s = shell_level_set(&bvh, &region, &r.mesh, &opts, 0.37).unwrap();
+        let m = s.to_mesh();
+        eprintln!("nv {} nt {} genus {} vol {}", m.vertices.len(), m.triangles.len(), s.genus(), s.volume());
+        let mut pos = std::collections::HashMap::new();
+        let mut dup = 0;
+        for p in &m.vertices { if pos.insert([p.x.to_bits(),p.y.to_bits(),p.z.to_bits()], 1).is_some() { dup += 1; } }
+        eprintln!("dup positions {dup}");
+        let rep = crate::mesh::check::inspect(&m);
+        eprintln!("{rep:?}");
+        let hi: Vec<_> = m.vertices.iter().filter(|p| p.z > 10.5).collect();
+        eprintln!("above top: {} e.g. {:?}", hi.len(), &hi[..hi.len().min(8)]);
+        for t in 0..m.triangles.len() { if m.triangle_area(t) < 1e-9 { eprintln!("degenerate at {:?}", m.corners(t)[0]); } }
+        for c in s.decompose() { let cm = c.to_mesh(); let r = crate::mesh::check::inspect(&cm); eprintln!("comp vol {:.3} nt {} genus {} nonman {} degen {} bbox {:?}", c.volume(), cm.triangles.len(), c.genus(), r.nonmanifold_edges, r.degenerate_triangles, cm.bbox()); }
     }
 }
