@@ -27,6 +27,7 @@
 //! minimisation. An object with nothing free is still grown into a full form-closure shell;
 //! the caller splits it.
 
+pub mod bvh;
 pub mod cluster;
 pub mod free_motion;
 pub mod geodesic;
@@ -34,6 +35,7 @@ pub mod growth;
 pub mod holdability;
 pub mod hull;
 pub mod nearest;
+pub(crate) mod refine;
 pub mod snapfit;
 pub mod split;
 pub mod symmetry;
