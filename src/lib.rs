@@ -26,4 +26,5 @@ pub mod render;
 pub mod report;
 pub mod rod;
 pub mod scene;
+pub mod slicer;
 pub mod units;
