@@ -26,6 +26,7 @@ pub mod render;
 pub mod report;
 pub mod rod;
 pub mod scene;
+pub mod slicer;
 pub mod units;
 pub mod pictures;
 pub mod progress;
