@@ -13,7 +13,6 @@
 #![warn(missing_docs)]
 
 pub mod assembly;
-pub mod demo;
 pub mod freeform;
 pub mod fsout;
 pub mod holders;

@@ -1,1 +1,319 @@
 //! Pictures of jobs and candidates: glue between the pipeline and [`crate::preview`].
+//!
+//! * [`job_scene`] / [`write_job_preview`]: the two objects as placed, their labelled standard
+//!   shapes as translucent primitives, the held object's centre of mass, gravity and every free
+//!   direction as arrows (`autoconnect preview`).
+//! * [`candidate_scene`] / [`write_previews`]: after `connect`, one PNG per candidate (objects
+//!   grey, the connector split by colour into mechanical holder, free-form shell or printed
+//!   object, and rod), the contact sheet `gallery.png` and the self-contained `index.html`.
+//! * [`report_slice`]: PrusaSlicer's estimate for `autoconnect pick`, when it is installed.
+
+use crate::freeform::bvh::TriangleBvh;
+use crate::job::Job;
+use crate::mesh::{io, Aabb, Mesh};
+use crate::preview::html::standard_commands;
+use crate::preview::{contact_sheet, palette, render_views, write_index_html, CandidateCard, GalleryPage, Item, View};
+use crate::report::{CandidateEntry, Report};
+use crate::scene::{PlacedObject, Scene};
+use crate::slicer;
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+use std::path::Path;
+
+/// The views of every picture (front, side, isometric).
+pub const VIEWS: [View; 3] = [View::Front, View::Side, View::Iso];
+/// Size of one view tile, pixels.
+pub const TILE_PX: (u32, u32) = (360, 300);
+/// Columns of the contact sheet.
+pub const SHEET_COLUMNS: usize = 3;
+
+/// Grey of the objects in candidate pictures.
+const OBJECT_GREY: [u8; 3] = [170, 170, 170];
+/// Colour of mechanical holders (holder-library modules).
+pub const HOLDER_COLOR: [u8; 3] = [230, 126, 34];
+/// Colour of free-form shells and printed objects.
+pub const SHELL_COLOR: [u8; 3] = [66, 133, 214];
+/// Colour of rods.
+pub const ROD_COLOR: [u8; 3] = [46, 160, 90];
+
+/// Bounding box of everything the objects occupy (meshes, else shape points).
+fn objects_bbox(scene: &Scene) -> Aabb {
+    let mut bb = Aabb::empty();
+    for o in [&scene.held, &scene.base] {
+        if let Some(m) = &o.mesh {
+            bb = bb.union(&m.bbox());
+        }
+        bb.grow(&o.reference_point());
+    }
+    bb
+}
+
+/// Extent (mm) used to draw shapes without a mesh: the scene's size, at least 60 mm.
+fn shape_extent(scene: &Scene) -> f64 {
+    let s = objects_bbox(scene).size();
+    s.x.max(s.y).max(s.z).max(60.0)
+}
+
+/// A short label of an object's labelled shape, e.g. `cylinder D25.4`.
+fn shape_label(o: &PlacedObject) -> String {
+    match &o.shape {
+        Some(s) => format!("{}: {}", o.name, s.type_name()),
+        None => o.name.clone(),
+    }
+}
+
+/// Items for the two objects: meshes (grey or their palette colour) and labelled shapes as
+/// translucent primitives.
+fn object_items(scene: &Scene, grey: bool) -> Vec<Item> {
+    let extent = shape_extent(scene);
+    let mut items = Vec::new();
+    for (i, o) in [&scene.held, &scene.base].into_iter().enumerate() {
+        let color = if grey { OBJECT_GREY } else { palette(i + 6) };
+        if let Some(m) = &o.mesh {
+            items.push(Item::Mesh { mesh: m.clone(), color, alpha: if grey { 0.55 } else { 1.0 }, label: Some(o.name.clone()) });
+        }
+        if let Some(s) = &o.shape {
+            let proxy = s.proxy_mesh(extent, 48);
+            let alpha = if o.mesh.is_some() { 0.3 } else { 0.45 };
+            let c = if grey { OBJECT_GREY } else { palette(i * 3 + 1) };
+            items.push(Item::ghost(proxy, c, alpha, &shape_label(o)));
+        }
+    }
+    items
+}
+
+/// Free directions of an object as unit vectors (world frame).
+fn free_directions(o: &PlacedObject) -> Vec<Vector3<f64>> {
+    o.section
+        .free_directions
+        .iter()
+        .map(|d| Vector3::new(d[0], d[1], d[2]))
+        .filter(|d| d.norm() > 0.0)
+        .map(|d| d.normalize())
+        .collect()
+}
+
+/// The placement preview of a job: objects, shapes, centre of mass, gravity, free directions.
+pub fn job_scene(scene: &Scene, job: &Job) -> crate::preview::Scene {
+    let mut items = object_items(scene, false);
+    let size = shape_extent(scene);
+    let com = scene.held.center_of_mass;
+    items.push(Item::Marker {
+        at: com,
+        color: [250, 200, 0],
+        label: Some(format!("centre of mass, {} kg", scene.held.mass_kg)),
+    });
+    items.push(Item::Arrow {
+        from: com,
+        dir: scene.gravity,
+        length_mm: size * 0.35,
+        color: [200, 30, 30],
+        label: Some("gravity".into()),
+    });
+    for o in [&scene.held, &scene.base] {
+        for d in free_directions(o) {
+            let from = o.reference_point();
+            items.push(Item::Arrow {
+                from,
+                dir: d,
+                length_mm: size * 0.3,
+                color: [30, 120, 200],
+                label: Some(format!("free {} [{:.2}, {:.2}, {:.2}]", o.name, d.x, d.y, d.z)),
+            });
+        }
+    }
+    crate::preview::Scene { items, title: Some(format!("{} (units: mm)", job.display_name())) }
+}
+
+/// Writes the placement preview PNG of a job to `out` (refuses an existing file without `force`).
+pub fn write_job_preview(scene: &Scene, job: &Job, out: &Path, force: bool) -> Result<(), String> {
+    let img = render_views(&job_scene(scene, job), &VIEWS, TILE_PX);
+    img.save_png(out, force).map_err(|e| format!("{}: {e}", out.display()))
+}
+
+/// Distance from `p` to the segment `a`-`b`.
+fn segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let t = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+    (p - (a + ab * t)).norm()
+}
+
+/// Splits a rendered connector into (holder, shell/printed, rod) meshes by where each triangle
+/// lies: on a rod's surface, on one of `solids` (shells, printed objects), or else on a holder.
+pub fn split_connector(connector: &Mesh, solids: &[Mesh], rods: &[crate::rod::Rod]) -> [Mesh; 3] {
+    let trees: Vec<TriangleBvh> = solids.iter().filter(|m| !m.is_empty()).map(TriangleBvh::new).collect();
+    let class: Vec<u8> = (0..connector.triangles.len())
+        .into_par_iter()
+        .map(|t| {
+            let c = connector.barycentre(t);
+            let on_rod = rods.iter().any(|r| {
+                let (a, b) = (Point3::from(r.from), Point3::from(r.to));
+                segment_distance(&c, &a, &b) <= r.radius_mm * 1.02 + 0.05
+            });
+            if trees.iter().any(|tr| tr.nearest(&c, 0.05).is_some()) {
+                1
+            } else if on_rod {
+                2
+            } else {
+                0
+            }
+        })
+        .collect();
+    let pick = |k: u8| {
+        let idx: Vec<usize> = class.iter().enumerate().filter(|(_, c)| **c == k).map(|(i, _)| i).collect();
+        connector.submesh(&idx)
+    };
+    [pick(0), pick(1), pick(2)]
+}
+
+/// The picture of one candidate: objects grey and translucent, the connector coloured by part.
+pub fn candidate_scene(scene: &Scene, entry: &CandidateEntry, connector: &Mesh, solids: &[Mesh]) -> crate::preview::Scene {
+    let mut items = object_items(scene, true);
+    let [holder, shell, rod] = split_connector(connector, solids, &entry.rods);
+    for (mesh, color, label) in [(holder, HOLDER_COLOR, "holder"), (shell, SHELL_COLOR, "shell"), (rod, ROD_COLOR, "rod")] {
+        if !mesh.is_empty() {
+            items.push(Item::Mesh { mesh, color, alpha: 1.0, label: Some(label.into()) });
+        }
+    }
+    let types: Vec<String> = entry.holders.iter().map(|h| h["type"].as_str().unwrap_or("?").to_string()).collect();
+    crate::preview::Scene {
+        items,
+        title: Some(format!("{}: {}, {:.0} mm^3, rod r {:.1} mm", entry.id, types.join(" + "), entry.volume_mm3, entry.rod.radius_mm)),
+    }
+}
+
+/// One holder line for the gallery card, e.g. `light: snap_pipe_clamp (pipe_d 25.4, wall_t 3.1)`.
+fn holder_line(h: &serde_json::Value) -> String {
+    let object = h["object"].as_str().unwrap_or("?");
+    let kind = h["type"].as_str().unwrap_or("?");
+    let mut s = format!("{object}: {kind}");
+    if let Some(p) = h["params"].as_object() {
+        let ps: Vec<String> = p.iter().filter_map(|(k, v)| v.as_f64().map(|x| format!("{k} {x:.3}"))).collect();
+        if !ps.is_empty() {
+            s += &format!(" ({})", ps.join(", "));
+        }
+    }
+    if let Some(x) = h["holdability"].as_f64() {
+        s += &format!(" (holdability {x:.3})");
+    }
+    s
+}
+
+/// The connector mesh of a candidate: its rendered STL when there is one, else the assembly
+/// rendered now with the embedded engine.
+fn connector_mesh(root: &Path, entry: &CandidateEntry) -> Result<Mesh, String> {
+    if let Some(stl) = entry.files.get("stl").and_then(|v| v.as_str()) {
+        return io::load(&root.join(stl)).map_err(|e| e.to_string());
+    }
+    let asm = entry.files.get("assembly").and_then(|v| v.as_str()).ok_or("candidate without an assembly")?;
+    crate::render::render_file(&root.join(asm), &[], crate::render::Engine::Embedded).map_err(|e| e.to_string())
+}
+
+/// Writes every candidate's `preview.png`, the contact sheet `gallery.png` and `index.html`
+/// into the (fresh) output folder `root`. `parts[i]` are candidate `i`'s shells and printed
+/// objects (world mm), used to colour them apart from holders.
+pub fn write_previews(root: &Path, scene: &Scene, report: &Report, job: &Job, parts: &[Vec<Mesh>]) -> Result<(), String> {
+    let images: Vec<(String, crate::preview::Image)> = report
+        .candidates
+        .par_iter()
+        .enumerate()
+        .map(|(i, entry)| {
+            let connector = connector_mesh(root, entry).map_err(|e| format!("{}: {e}", entry.id))?;
+            let solids = parts.get(i).map(|v| v.as_slice()).unwrap_or(&[]);
+            let img = render_views(&candidate_scene(scene, entry, &connector, solids), &VIEWS, TILE_PX);
+            let path = root.join(&entry.id).join("preview.png");
+            img.save_png(&path, true).map_err(|e| format!("{}: {e}", path.display()))?;
+            Ok((entry.id.clone(), img))
+        })
+        .collect::<Result<_, String>>()?;
+    let sheet = contact_sheet(&images, SHEET_COLUMNS);
+    let sheet_path = root.join("gallery.png");
+    sheet.save_png(&sheet_path, true).map_err(|e| format!("{}: {e}", sheet_path.display()))?;
+
+    let mut free: Vec<[f64; 3]> = Vec::new();
+    for o in [&scene.held, &scene.base] {
+        free.extend(free_directions(o).iter().map(|d| [d.x, d.y, d.z]));
+    }
+    let cards = report
+        .candidates
+        .iter()
+        .map(|c| {
+            let assembly = c.files.get("assembly").and_then(|v| v.as_str()).unwrap_or_default().to_string();
+            let mesh = c.files.get("stl").and_then(|v| v.as_str()).map(str::to_string);
+            let mesh_out = mesh.clone().unwrap_or_else(|| format!("{}/connector.stl", c.id));
+            CandidateCard {
+                id: c.id.clone(),
+                image: format!("{}/preview.png", c.id),
+                holders: c.holders.iter().map(holder_line).collect(),
+                printed_volume_mm3: c.volume_mm3,
+                mass_g: c.mass_g,
+                grip_margin: c.grip_margin,
+                holdability: c.holdability,
+                rod_radius_mm: c.rod.radius_mm,
+                free_directions: free.clone(),
+                commands: standard_commands(&assembly, &mesh_out),
+                assembly,
+                mesh,
+            }
+        })
+        .collect();
+    let page = GalleryPage {
+        title: format!("autoconnect: {} candidate connectors", report.candidates.len()),
+        job_name: job.display_name(),
+        seed: report.seed,
+        candidates: cards,
+    };
+    write_index_html(root, &page, true).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// After `pick`: prints PrusaSlicer's print time and filament estimate for `mesh` and whether
+/// it reads the mesh as manifold, or says why it was skipped. Returns the estimate.
+pub fn report_slice(mesh: &Path) -> Option<slicer::SliceEstimate> {
+    if !slicer::prusa_slicer_available() {
+        eprintln!("prusa-slicer is not installed: no print estimate (apt-get install prusa-slicer)");
+        return None;
+    }
+    match slicer::slice_estimate(mesh) {
+        Ok(e) => {
+            eprintln!(
+                "PrusaSlicer: {} ({:.0} s), filament {:.0} mm = {:.1} g; manifold: {}",
+                e.print_time_text,
+                e.print_time_s,
+                e.filament_mm,
+                e.filament_g,
+                if e.manifold { "yes" } else { "NO" }
+            );
+            for w in &e.warnings {
+                eprintln!("PrusaSlicer warning: {w}");
+            }
+            Some(e)
+        }
+        Err(err) => {
+            eprintln!("PrusaSlicer could not slice {}: {err}", mesh.display());
+            None
+        }
+    }
+}
+
+/// Benchmark rows for previews: the demo's candidates drawn again (`reps` times, median).
+pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> anyhow::Result<()> {
+    let job = crate::job::parse_job(crate::commands::DEMO_JOB, None)?;
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("demo");
+    let mut job9 = job.clone();
+    job9.file.output.candidates = 9;
+    let opts = crate::pipeline::ConnectOptions {
+        out_dir: out.clone(),
+        force: true,
+        engine: Some(crate::render::Engine::Embedded),
+        previews: false,
+        progress: false,
+    };
+    let outcome = crate::pipeline::connect(&job9, &opts)?;
+    let scene = crate::scene::build_scene(&job9)?;
+    let n = outcome.report.candidates.len();
+    let ms = crate::bench::time_ms(reps, || write_previews(&out, &scene, &outcome.report, &job9, &outcome.parts).expect("previews"));
+    row("previews (PNGs, sheet, index.html)", &format!("demo, {n} candidates"), ms, "< 1000 ms for 9");
+    Ok(())
+}

@@ -106,6 +106,9 @@ pub struct ConnectOutcome {
     pub report: Report,
     /// The output folder.
     pub out_dir: PathBuf,
+    /// Per candidate (report order): the printed solids that are not holder-library modules
+    /// (free-form shells, printed objects), world mm, for pictures.
+    pub parts: Vec<Vec<Mesh>>,
 }
 
 /// One side's design option.
@@ -516,6 +519,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
     let obstacles: Vec<Mesh> = [&scene.held, &scene.base].iter().map(|o| o.solid_mesh(400.0)).collect();
     let obstacle_refs: Vec<&Mesh> = obstacles.iter().collect();
     let mut built = Vec::new();
+    let mut parts: Vec<Vec<Mesh>> = Vec::new();
     for (ci, &(a, b, variant)) in picks.iter().enumerate() {
         let id = format!("c{:02}", ci + 1);
         let dir = root.join(&id);
@@ -587,6 +591,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         let mut asides = Vec::new();
         let mut holder_entries = Vec::new();
         let mut files = serde_json::Map::new();
+        let mut solids_here = Vec::new();
         for i in 0..2 {
             let who = ["held", "base"][i];
             match sides[i] {
@@ -604,6 +609,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                     files.insert(format!("shell_{who}"), json!(format!("{id}/{file}")));
                     files.insert(format!("target_mesh_{who}"), json!(format!("{id}/{target_file}")));
                     asides.push(AssemblySide::Solid { file, module, rod_end: ends[0][i], object: objects[i].name.clone() });
+                    solids_here.push(solid.clone());
                     holder_entries.push(json!({
                         "object": objects[i].name,
                         "type": "free_form",
@@ -626,6 +632,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                     let text = assembly::solid_scad(&module, mesh, &format!("Printed object '{}' fused to the rod", objects[i].name));
                     write(&dir.join(&file), text.as_bytes())?;
                     asides.push(AssemblySide::Solid { file, module, rod_end: ends[0][i], object: objects[i].name.clone() });
+                    solids_here.push(mesh.clone());
                     holder_entries.push(json!({
                         "object": objects[i].name,
                         "type": "printed",
@@ -680,6 +687,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                 _ => None,
             })
             .reduce(f64::min);
+        parts.push(solids_here);
         built.push((
             dir,
             CandidateEntry {
@@ -754,7 +762,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
     if opts.previews {
         progress.stage("drawing previews");
         let t = Instant::now();
-        crate::pictures::write_previews(&root, &scene, &report, job).map_err(|detail| PipelineError::Output { path: root.clone(), detail })?;
+        crate::pictures::write_previews(&root, &scene, &report, job, &parts).map_err(|detail| PipelineError::Output { path: root.clone(), detail })?;
         report.timings_ms.insert("preview".into(), json!((t.elapsed().as_secs_f64() * 10000.0).round() / 10.0));
     }
     let text = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
@@ -771,7 +779,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         std::fs::rename(&staged, out).map_err(|e| PipelineError::Output { path: out.clone(), detail: e.to_string() })?;
     }
     progress.done();
-    Ok(ConnectOutcome { report, out_dir: out.clone() })
+    Ok(ConnectOutcome { report, out_dir: out.clone(), parts })
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), PipelineError> {

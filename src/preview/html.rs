@@ -76,7 +76,7 @@ pub fn standard_commands(assembly: &str, mesh_out: &str) -> Vec<(String, String)
         ("Open in OpenSCAD".to_string(), format!("openscad {}", shell_quote(assembly))),
         (
             "Re-render with autoconnect".to_string(),
-            format!("autoconnect render {} --output {} --force", shell_quote(assembly), shell_quote(mesh_out)),
+            format!("autoconnect render {} --out {} --force", shell_quote(assembly), shell_quote(mesh_out)),
         ),
         (
             "Slice with PrusaSlicer".to_string(),
@@ -326,7 +326,7 @@ mod tests {
     fn standard_commands_slice_the_mesh_they_render() {
         let c = standard_commands("c1/assembly.scad", "c1/connector.stl");
         assert_eq!(c[0].1, "openscad c1/assembly.scad");
-        assert!(c[1].1.starts_with("autoconnect render c1/assembly.scad --output c1/connector.stl"));
+        assert!(c[1].1.starts_with("autoconnect render c1/assembly.scad --out c1/connector.stl"));
         assert_eq!(c[2].1, "prusa-slicer --export-gcode --output c1/connector.gcode c1/connector.stl");
     }
 

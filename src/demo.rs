@@ -1,1 +1,0 @@
-//! The built-in demo: procedural objects, no files needed.
