@@ -121,6 +121,20 @@ struct MechCtx {
     module: String,
     pose: String,
     args: String,
+    /// `, fn = fragments` when the module has round parts (a `fn` parameter), else empty.
+    fn_arg: String,
+}
+
+/// True when the holder module's signature in the library has a `fn` (fragments) parameter:
+/// the .scad source decides, so a module without round parts is not passed one.
+pub fn module_takes_fragments(module: &str) -> bool {
+    let head = format!("module {module}(");
+    table::library_files().iter().any(|(_, src)| {
+        src.lines().any(|l| {
+            l.trim_start().starts_with(&head)
+                && l.split_once('(').map(|(_, a)| a.split(',').any(|arg| arg.trim().starts_with("fn ") || arg.trim().starts_with("fn="))).unwrap_or(false)
+        })
+    })
 }
 
 #[derive(Serialize)]
@@ -189,7 +203,8 @@ pub fn assembly_scad(spec: &AssemblySpec) -> Result<String, tera::Error> {
                     .collect::<Vec<_>>()
                     .join(", ");
                 uses.push(format!("{}/holders/{}.scad", spec.library, design.kind.name()));
-                mechanical.push(MechCtx { prefix: prefix(i).into(), module: design.kind.name().into(), pose: matrix(pose), args });
+                let fn_arg = if module_takes_fragments(design.kind.name()) { ", fn = fragments".to_string() } else { String::new() };
+                mechanical.push(MechCtx { prefix: prefix(i).into(), module: design.kind.name().into(), pose: matrix(pose), args, fn_arg });
             }
             AssemblySide::Solid { file, module, .. } => {
                 uses.push(file.clone());
@@ -292,6 +307,14 @@ pub fn solid_scad(module: &str, mesh: &crate::mesh::Mesh, comment: &str) -> Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_modules_with_round_parts_take_fragments() {
+        assert!(module_takes_fragments("snap_pipe_clamp"));
+        assert!(module_takes_fragments("suction_cup"));
+        assert!(!module_takes_fragments("snap_box_clamp"));
+        assert!(!module_takes_fragments("no_such_module"));
+    }
 
     #[test]
     fn numbers_print_short_and_without_negative_zero() {

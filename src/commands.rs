@@ -28,7 +28,7 @@ shape = { type = "cylinder", point = [0, 70, 0], axis = [0, 0, 1], diameter = 70
 [[object]]
 name = "frame_tube"
 role = "base"
-shape = { type = "cylinder", point = [0, 0, 0], axis = [0, 0.5, 1], diameter = 35 }
+shape = { type = "cylinder", point = [0, 0, 0], axis = [0.5, 0, 1], diameter = 35 }
 "#;
 
 fn parse_engine(s: &str) -> Result<Option<Engine>> {

@@ -381,6 +381,19 @@ fn combine(held: &[SideOption], base: &[SideOption], n: usize) -> Vec<(usize, us
     out
 }
 
+/// Smallest clear distance (mm) between two holders' rod pads along the rod.
+const MIN_ROD_GAP_MM: f64 = 2.0;
+
+/// The extent (mm) of a holder module along its local z axis (the pipe / bar axis), from the
+/// module itself rendered by the embedded engine. `work` is a scratch folder holding `lib/`.
+fn holder_extent_along_z(work: &Path, design: &HolderDesign) -> Result<f64, String> {
+    let args = design.arguments().iter().map(|(n, v)| format!("{n} = {}", assembly::num(*v))).collect::<Vec<_>>().join(", ");
+    let src = format!("use <lib/holders/{0}.scad>\n{0}({args});\n", design.kind.name());
+    let ev = render::lang::evaluate_source(&src, &work.join("extent.scad"), &[]).map_err(|e| e.to_string())?;
+    let mesh = render::geometry::build(&ev.csg).map_err(|e| e.to_string())?;
+    Ok(mesh.bbox().size().z)
+}
+
 /// The anchor of a mechanical holder in world coordinates, evaluated from the .scad library
 /// (the source of truth) by the embedded evaluator.
 fn anchor_world(lib: &Path, design: &HolderDesign, pose: &Matrix4<f64>) -> Result<(Point3<f64>, Vector3<f64>), String> {
@@ -524,18 +537,52 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         let id = format!("c{:02}", ci + 1);
         let dir = root.join(&id);
         std::fs::create_dir_all(&dir).map_err(|e| PipelineError::Output { path: dir.clone(), detail: e.to_string() })?;
-        let sides = [&held_opts[a], &base_opts[b]];
+        let mut owned = [held_opts[a].clone(), base_opts[b].clone()];
         let objects = [&scene.held, &scene.base];
         // Mechanical anchors first.
         let mut anchors: [Option<(Point3<f64>, Vector3<f64>)>; 2] = [None, None];
+        let anchor_of = |o: &SideOption| -> Result<Option<(Point3<f64>, Vector3<f64>)>, PipelineError> {
+            match o {
+                SideOption::Mechanical { design, pose } => Ok(Some(
+                    anchor_world(&lib, design, pose).map_err(|detail| PipelineError::Render { path: lib.join("holders"), detail })?,
+                )),
+                _ => Ok(None),
+            }
+        };
         for i in 0..2 {
-            if let SideOption::Mechanical { design, pose } = sides[i] {
-                anchors[i] = Some(anchor_world(&lib, design, pose).map_err(|detail| PipelineError::Render {
-                    path: lib.join("holders"),
-                    detail,
-                })?);
+            anchors[i] = anchor_of(&owned[i])?;
+        }
+        // Two mechanical holders whose rod pads would run into each other (objects closer
+        // than the holders are deep): slide the base holder along its own axis until the two
+        // sit side by side, so each keeps its strap slot / clamp free.
+        if let (Some((pa, da)), Some((pb, db))) = (anchors[0], anchors[1]) {
+            if (pb - pa).dot(&da) < MIN_ROD_GAP_MM || (pa - pb).dot(&db) < MIN_ROD_GAP_MM {
+                if let (SideOption::Mechanical { design: d0, .. }, SideOption::Mechanical { design: d1, pose: p1 }) = (&owned[0], &owned[1]) {
+                    let axis = p1.fixed_view::<3, 1>(0, 2).into_owned();
+                    if axis.norm() > 0.5 {
+                        let axis = axis.normalize();
+                        let ext = |d: &HolderDesign| holder_extent_along_z(&root, d).unwrap_or(40.0);
+                        let shift = 0.5 * (ext(d0) + ext(d1)) + MIN_ROD_GAP_MM;
+                        // Put the base holder above the held one (against gravity), or along +axis.
+                        let up = -scene.gravity.dot(&axis);
+                        let sign = if up < -1e-9 { -1.0 } else { 1.0 };
+                        let moved = Matrix4::new_translation(&(axis * (sign * shift))) * p1;
+                        let note = format!(
+                            "{id}: the holders on '{}' and '{}' would overlap; the {} on '{}' was moved {:.1} mm along its axis",
+                            objects[0].name,
+                            objects[1].name,
+                            d1.kind.name(),
+                            objects[1].name,
+                            shift
+                        );
+                        owned[1] = SideOption::Mechanical { design: d1.clone(), pose: moved };
+                        anchors[1] = anchor_of(&owned[1])?;
+                        warnings.push(note);
+                    }
+                }
             }
         }
+        let sides = [&owned[0], &owned[1]];
         if rod_count > 1 && sides.iter().all(|s| matches!(s, SideOption::Mechanical { .. })) {
             return Err(PipelineError::Unsupported {
                 job: job.display_name(),
@@ -571,6 +618,17 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                         pts[k.min(pts.len() - 1)]
                     }
                 };
+            }
+            // A rod end on a solid (shell, printed object) sits on its surface: sink it into
+            // the solid along the rod so the union overlaps instead of touching at a point.
+            let raw = e;
+            for i in 0..2 {
+                if anchors[i].is_none() {
+                    let along = raw[i] - raw[1 - i];
+                    if along.norm() > 1e-9 {
+                        e[i] = raw[i] + along.normalize() * rod_embed;
+                    }
+                }
             }
             ends.push(e);
         }

@@ -56,13 +56,24 @@ fn cross_check_with_openscad(job: &str) {
         assert!(c["volume_measured"].as_bool().unwrap());
         let err = (rep.volume - ours).abs() / ours;
         assert!(err < 0.005, "{job} {}: OpenSCAD {:.1} vs report {:.1} mm^3 ({:.2}%)", c["id"], rep.volume, ours, err * 100.0);
-        // The holders' analytic volumes add up to the measured total within 3% once the
-        // rod (a cylinder) is accounted for.
-        let rod = &c["rod"];
-        let rod_v = std::f64::consts::PI * rod["radius_mm"].as_f64().unwrap().powi(2) * rod["length_mm"].as_f64().unwrap();
-        let parts: f64 = c["holders"].as_array().unwrap().iter().map(|h| h["volume_mm3"].as_f64().unwrap()).sum::<f64>() + rod_v;
-        let err = (parts - rep.volume).abs() / rep.volume;
-        assert!(err < 0.03, "{job} {}: parts {:.1} vs render {:.1} ({:.2}%)", c["id"], parts, rep.volume, err * 100.0);
+        // Each holder's analytic volume V(x), the optimiser's objective, matches the module
+        // rendered alone by OpenSCAD within 3%.
+        for h in c["holders"].as_array().unwrap() {
+            let Some(kind) = h["type"].as_str().filter(|_| h.get("grip_force_n").is_some()) else { continue };
+            let args: Vec<String> = h["fit"]
+                .as_object()
+                .unwrap()
+                .iter()
+                .chain(h["params"].as_object().unwrap().iter())
+                .map(|(k, v)| format!("{k} = {}", v.as_f64().unwrap()))
+                .collect();
+            let scad = out.join(format!("{}-{kind}-alone.scad", c["id"].as_str().unwrap()));
+            std::fs::write(&scad, format!("use <lib/holders/{kind}.scad>\n{kind}({});\n", args.join(", "))).unwrap();
+            let alone = render::render_file(&scad, &[], Engine::OpenScad).unwrap_or_else(|e| panic!("{e}"));
+            let v = h["volume_mm3"].as_f64().unwrap();
+            let err = (alone.volume() - v).abs() / alone.volume();
+            assert!(err < 0.03, "{job} {} {kind}: V(x) {v:.1} vs OpenSCAD {:.1} mm^3 ({:.2}%)", c["id"], alone.volume(), err * 100.0);
+        }
     });
 }
 

@@ -134,9 +134,16 @@ fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError
         HolderKind::ALL
             .iter()
             .map(|&k| {
-                let g = &table::spec(k).grip;
-                let force = GaussianRbf::fit(&g.points, &g.force_n).map_err(|e| e.to_string())?;
-                let torque = GaussianRbf::fit(&g.points, &g.torque_nm).map_err(|e| e.to_string())?;
+                let s = table::spec(k);
+                let g = &s.grip;
+                // The box of the interpolants: the fit range the samples cover (targets outside
+                // it are clamped and reported), and the declared parameter bounds.
+                let fit_n = s.fit.len();
+                let probe = GaussianRbf::fit(&g.points, &g.force_n).map_err(|e| e.to_string())?;
+                let lo: Vec<f64> = (0..fit_n).map(|k| probe.range(k).0).chain(s.params.iter().map(|p| p.min)).collect();
+                let hi: Vec<f64> = (0..fit_n).map(|k| probe.range(k).1).chain(s.params.iter().map(|p| p.max)).collect();
+                let force = GaussianRbf::fit_in_box(&g.points, &g.force_n, &lo, &hi).map_err(|e| e.to_string())?;
+                let torque = GaussianRbf::fit_in_box(&g.points, &g.torque_nm, &lo, &hi).map_err(|e| e.to_string())?;
                 Ok(Interpolants { force, torque })
             })
             .collect()
