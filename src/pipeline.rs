@@ -314,7 +314,7 @@ fn freeform_options(job: &Job, scene: &Scene, o: &PlacedObject) -> FreeFormOptio
 }
 
 /// Grows and thickens the free-form shells of `o`.
-fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject) -> Result<Vec<SideOption>, PipelineError> {
+fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, warnings: &mut Vec<String>) -> Result<Vec<SideOption>, PipelineError> {
     let mesh = o.mesh.as_ref().expect("free-form objects have meshes");
     let opts = freeform_options(job, scene, o);
     let shells = freeform::design_shells(mesh, &opts)
@@ -329,12 +329,55 @@ fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject) -> Result<Vec<SideO
         .par_iter()
         .map(|s| freeform::thicken::solidify(&s.target_mesh, &s.triangles, &sopts).map_err(|e| e.to_string()))
         .collect();
+    // Every solid is checked against the real object: no overlap (clearance kept) and the
+    // object slides out along each free direction. Failing candidates are dropped, with a note.
+    let free: Vec<Vector3<f64>> = opts.free_directions.clone();
+    let verdicts: Vec<Result<(), String>> = solids
+        .par_iter()
+        .map(|solid| {
+            let Ok(solid) = solid else { return Ok(()) };
+            verify_shell_solid(mesh, solid, &free, o.section.clearance_mm)
+        })
+        .collect();
     let mut out = Vec::new();
-    for (shell, solid) in shells.into_iter().zip(solids) {
+    let mut first_failure = None;
+    for (i, ((shell, solid), verdict)) in shells.into_iter().zip(solids).zip(verdicts).enumerate() {
         let solid = solid.map_err(|detail| PipelineError::Solid { job: job.display_name(), object: o.name.clone(), detail })?;
-        out.push(SideOption::Shell { shell: Box::new(shell), solid });
+        match verdict {
+            Ok(()) => out.push(SideOption::Shell { shell: Box::new(shell), solid }),
+            Err(why) => {
+                warnings.push(format!("object '{}': shell candidate {} dropped: {why}", o.name, i + 1));
+                first_failure.get_or_insert(why);
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(PipelineError::Solid {
+            job: job.display_name(),
+            object: o.name.clone(),
+            detail: format!("no thickened shell passed verification ({})", first_failure.unwrap_or_default()),
+        });
     }
     Ok(out)
+}
+
+/// Checks a thickened shell against its object (world mm): the bodies do not overlap and keep
+/// the clearance, and the object slides out along every free direction without touching it.
+pub fn verify_shell_solid(object: &Mesh, solid: &Mesh, free_directions: &[Vector3<f64>], clearance_mm: f64) -> Result<(), String> {
+    let rep = freeform::verify::clearance_report(object, solid);
+    if !rep.ok(clearance_mm) {
+        return Err(format!(
+            "it overlaps the object or comes closer than the clearance (surfaces intersect: {}, solid vertices inside: {}, object vertices inside: {}, smallest gap {:.3} mm)",
+            rep.surfaces_intersect, rep.solid_vertices_inside_object, rep.object_vertices_inside_solid, rep.min_vertex_gap_mm
+        ));
+    }
+    for d in free_directions {
+        let dist = freeform::verify::escape_distance(object, solid, d);
+        if !freeform::verify::slides_out(object, solid, d, dist) {
+            return Err(format!("the object cannot slide out along [{:.3}, {:.3}, {:.3}]", d.x, d.y, d.z));
+        }
+    }
+    Ok(())
 }
 
 /// Design options of one side, given where the other side is.
@@ -349,7 +392,7 @@ fn side_options(
         return Ok(vec![SideOption::Printed { mesh: o.mesh.clone().expect("printed objects have meshes") }]);
     }
     if o.is_free_form() {
-        return shell_options(job, scene, o);
+        return shell_options(job, scene, o, warnings);
     }
     mechanical_options(job, scene, o, toward, warnings)
 }
@@ -498,8 +541,14 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
     progress.stage("designing holders");
     let held_toward = scene.base.reference_point();
     let base_toward = scene.held.reference_point();
-    let held_opts = side_options(job, &scene, &scene.held, &held_toward, &mut warnings)?;
-    let base_opts = side_options(job, &scene, &scene.base, &base_toward, &mut warnings)?;
+    // The cheap mechanical side first, so an infeasible load fails before shells are grown.
+    let (held_opts, base_opts) = if scene.held.is_free_form() && !scene.base.is_free_form() {
+        let base_opts = side_options(job, &scene, &scene.base, &base_toward, &mut warnings)?;
+        (side_options(job, &scene, &scene.held, &held_toward, &mut warnings)?, base_opts)
+    } else {
+        let held_opts = side_options(job, &scene, &scene.held, &held_toward, &mut warnings)?;
+        (held_opts, side_options(job, &scene, &scene.base, &base_toward, &mut warnings)?)
+    };
     lap("holders", &mut timings);
 
     let n = job.file.output.candidates;
