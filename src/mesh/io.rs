@@ -106,9 +106,37 @@ fn perr(path: &Path, line: usize, detail: impl Into<String>) -> MeshError {
     MeshError::Parse { path: path.to_path_buf(), line, detail: detail.into() }
 }
 
-/// Parses Wavefront OBJ: `v` and `f` lines (polygons fan-triangulated, `v/vt/vn` and negative
-/// indices accepted); everything else is ignored.
+/// Parses Wavefront OBJ with `tobj` (polygons triangulated, `v/vt/vn` and negative indices
+/// accepted, every object/group merged into one mesh; materials ignored). When `tobj` refuses
+/// the file, our own line scanner ([`scan_obj`]) names the offending line.
 pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    let opts = tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    let loaded = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| Err(tobj::LoadError::OpenFileFailed));
+    match loaded {
+        Ok((models, _materials)) => {
+            let mut m = Mesh::default();
+            for model in models {
+                let base = m.vertices.len() as u32;
+                let mesh = model.mesh;
+                m.vertices.extend(mesh.positions.chunks_exact(3).map(|c| Point3::new(c[0], c[1], c[2])));
+                m.triangles.extend(mesh.indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
+            }
+            if m.vertices.is_empty() && !bytes.is_empty() {
+                // tobj skips what it does not understand; make sure we do not hide a broken file.
+                scan_obj(path, bytes)?;
+            }
+            Ok(m)
+        }
+        Err(e) => Err(match scan_obj(path, bytes) {
+            Err(located) => located,
+            Ok(_) => perr(path, 0, format!("OBJ reader: {e}")),
+        }),
+    }
+}
+
+/// Our own OBJ scanner: `v` and `f` lines (polygons fan-triangulated, `v/vt/vn` and negative
+/// indices accepted); everything else is ignored. Used to locate errors by line.
+pub fn scan_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let text = std::str::from_utf8(bytes).map_err(|_| perr(path, 0, "not a text file (OBJ must be text)"))?;
     let mut m = Mesh::default();
     let mut face = Vec::with_capacity(8);
@@ -149,8 +177,58 @@ pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
     Ok(m)
 }
 
-/// Parses STL, binary or ASCII. A binary file must be exactly `84 + 50 * n` bytes long.
+/// Parses STL, binary or ASCII, with `stl_io`, after checking that a binary file holds the
+/// `84 + 50 * n` bytes its header promises (stl_io would read a truncated file short). When
+/// `stl_io` refuses the file, our own reader ([`scan_stl`]) names the problem and line.
 pub fn parse_stl(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    if !looks_like_ascii_stl(bytes) {
+        check_binary_stl_size(path, bytes)?;
+    }
+    match stl_io::read_stl(&mut std::io::Cursor::new(bytes)) {
+        Ok(indexed) => {
+            let vertices = indexed.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
+            let triangles = indexed.faces.iter().map(|f| [f.vertices[0] as u32, f.vertices[1] as u32, f.vertices[2] as u32]).collect();
+            Ok(Mesh::new(vertices, triangles).weld(0.0))
+        }
+        Err(e) => Err(match scan_stl(path, bytes) {
+            Err(located) => located,
+            Ok(_) => perr(path, 0, format!("STL reader: {e}")),
+        }),
+    }
+}
+
+fn looks_like_ascii_stl(bytes: &[u8]) -> bool {
+    bytes.starts_with(b"solid") && {
+        let head = &bytes[..bytes.len().min(1000)];
+        head.windows(5).any(|w| w == b"facet") || bytes.len() < 84
+    }
+}
+
+fn check_binary_stl_size(path: &Path, bytes: &[u8]) -> Result<(), MeshError> {
+    if bytes.len() < 84 {
+        return Err(MeshError::Truncated {
+            path: path.to_path_buf(),
+            detail: format!("binary STL needs an 84-byte header, file has {} bytes", bytes.len()),
+        });
+    }
+    let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
+    let want = 84 + 50 * n;
+    if bytes.len() < want {
+        return Err(MeshError::Truncated {
+            path: path.to_path_buf(),
+            detail: format!(
+                "header says {n} triangles ({want} bytes) but the file has {} bytes ({} whole triangles)",
+                bytes.len(),
+                (bytes.len() - 84) / 50
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Our own STL reader, binary or ASCII (used to locate errors). A binary file must hold
+/// `84 + 50 * n` bytes.
+pub fn scan_stl(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let looks_ascii = bytes.starts_with(b"solid") && {
         let head = &bytes[..bytes.len().min(1000)];
         head.windows(5).any(|w| w == b"facet") || bytes.len() < 84
