@@ -76,6 +76,9 @@ impl Solid {
                 if hi <= lo {
                     continue;
                 }
+                if !boxes_overlap(&a.poly, &b.poly) {
+                    continue;
+                }
                 let poly = clip(&a.poly, &b.poly);
                 if poly.len() >= 3 && area(&poly) > 1e-12 {
                     out.push(Piece { poly, lo, hi, sign: a.sign * b.sign });
@@ -108,6 +111,17 @@ impl Solid {
     fn volume(&self) -> f64 {
         self.0.iter().map(|p| p.sign * area(&p.poly) * (p.hi - p.lo)).sum()
     }
+}
+
+/// True when the bounding boxes of two polygons overlap (a cheap test before clipping).
+fn boxes_overlap(a: &[[f64; 2]], b: &[[f64; 2]]) -> bool {
+    let bb = |p: &[[f64; 2]]| {
+        p.iter().fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |m, q| {
+            [m[0].min(q[0]), m[1].min(q[1]), m[2].max(q[0]), m[3].max(q[1])]
+        })
+    };
+    let (x, y) = (bb(a), bb(b));
+    x[0] < y[2] && y[0] < x[2] && x[1] < y[3] && y[1] < x[3]
 }
 
 /// OpenSCAD's `circle(r, $fn = n)` centred at `c`: vertices at angles 360°·i/n.
@@ -151,6 +165,7 @@ fn ccw(mut p: Poly) -> Poly {
 /// Intersection of two convex counter-clockwise polygons (Sutherland–Hodgman).
 fn clip(subject: &[[f64; 2]], clipper: &[[f64; 2]]) -> Poly {
     let mut out: Poly = subject.to_vec();
+    let mut input: Poly = Vec::with_capacity(subject.len() + clipper.len());
     let m = clipper.len();
     for i in 0..m {
         if out.is_empty() {
@@ -162,7 +177,8 @@ fn clip(subject: &[[f64; 2]], clipper: &[[f64; 2]]) -> Poly {
             continue; // a (near-)duplicate vertex has no usable edge direction
         }
         let side = |p: [f64; 2]| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
-        let input = std::mem::take(&mut out);
+        std::mem::swap(&mut input, &mut out);
+        out.clear();
         let k = input.len();
         for j in 0..k {
             let p = input[j];
