@@ -82,8 +82,13 @@ fn a_cubes_bottom_and_sides_thicken_into_a_cup_the_cube_slides_out_of_upwards() 
     let (r1, r2) = (opts.clearance_mm, opts.clearance_mm + opts.thickness_mm);
     let (lo, hi) = (cup_volume(a, r1, r2, 0.0), cup_volume(a, r1, r2, 0.5));
     assert!(v > 0.97 * lo && v < 1.03 * hi, "cup volume {v:.0} outside [{lo:.0}, {hi:.0}]");
-    // Open at the top: nothing above the cube's top face plus the rim rounding.
-    assert!(solid.bbox().max.z < 0.5 * a + 0.5 * opts.thickness_mm, "{:?}", solid.bbox());
+    // Open at the top: nothing over the top face, and the rim cut bisects the wedge outside the
+    // top edges (so it rises at most (c + t) / sqrt(2) above the top face, plus a grid cell).
+    let over = solid.vertices.iter().filter(|p| p.z > 0.5 * a && p.x.abs() < 0.5 * a && p.y.abs() < 0.5 * a).count();
+    assert_eq!(over, 0, "{over} vertices over the top face");
+    let rim = 0.5 * a + r2 * std::f64::consts::FRAC_1_SQRT_2;
+    assert!(solid.bbox().max.z < rim + opts.resolution_mm, "{:?} vs rim {rim:.2}", solid.bbox());
+    assert!(solid.bbox().max.z > rim - opts.resolution_mm, "{:?} vs rim {rim:.2}", solid.bbox());
     let rep = clearance_report(&cube, &solid);
     assert!(rep.ok(opts.clearance_mm), "{rep:?}");
     let up = Vector3::z();
@@ -135,4 +140,92 @@ fn the_lower_half_of_a_real_mug_thickens_into_a_watertight_shell_that_keeps_clea
     let area: f64 = patch.iter().map(|&t| mug.triangle_area(t)).sum();
     let v = solid.volume();
     assert!(v > 0.6 * area * opts.thickness_mm && v < 1.5 * area * opts.thickness_mm, "volume {v:.0} for patch area {area:.0}");
+}
+
+#[test]
+#[ignore]
+fn debug_inspect() {
+    let a = 20.0;
+    let cube = cube(a);
+    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
+    let opts = ShellSolidOptions::default();
+    let solid = solidify(&cube, &cup, &opts).unwrap();
+    let b = solid.bbox();
+    eprintln!("cup vol {:.0} bbox {:?}", solid.volume(), b);
+    let hi = solid.vertices.iter().filter(|p| p.z > 10.0 && p.x.abs() < 10.0 && p.y.abs() < 10.0).count();
+    eprintln!("above top inside footprint: {hi}");
+    for zc in [9.0, 10.0, 10.5, 11.0, 11.5, 12.0, 12.5, 13.0] {
+        let n = solid.vertices.iter().filter(|p| p.z > zc).count();
+        eprintln!("z > {zc}: {n}");
+    }
+    // Volume above z=10: clip with manifold
+    let s = Solid::from_mesh(&solid).unwrap();
+    let (up, down) = s.split_by_plane([0.0, 0.0, 1.0], 10.0).unwrap();
+    eprintln!("vol above 10: {:.1}, below {:.1}", up.volume(), down.volume());
+    let (up, _) = s.split_by_plane([0.0, 0.0, -1.0], 10.0).unwrap();
+    let (l, _) = up.split_by_plane([0.0, 0.0, 1.0], -10.0).unwrap();
+    eprintln!("vol between -10 and 10: {:.1} (expect faces 4*400*3 = 4800 + 4 vert edges 641)", l.volume());
+    let (bot, _) = s.split_by_plane([0.0, 0.0, -1.0], -10.0).unwrap();
+    eprintln!("vol below -10: {:.1} (expect 1200 + 641 + 68.6)", bot.volume());
+    let rep = clearance_report(&cube, &solid);
+    eprintln!("{rep:?}");
+    let lid = select(&cube, |t| cube.normal(t).z > -0.5);
+    let solid = solidify(&cube, &lid, &ShellSolidOptions::default()).unwrap();
+    let up = Vector3::z();
+    eprintln!("lid vol {:.0} bbox {:?}", solid.volume(), solid.bbox());
+    eprintln!("up {} down {}", slides_out(&cube, &solid, &up, escape_distance(&cube, &solid, &up)), slides_out(&cube, &solid, &-up, escape_distance(&cube, &solid, &-up)));
+    let mug = mug();
+    let r = check::inspect(&mug);
+    eprintln!("mug {r:?} bbox {:?}", mug.bbox());
+}
+
+#[test]
+#[ignore]
+fn debug_values() {
+    let cube = cube(20.0);
+    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
+    let vals = autoconnect::freeform::thicken::debug_region(&cube, &cup, &ShellSolidOptions::default());
+    let mut edge: Vec<_> = vals.iter().filter(|(p, _)| (p.z - 10.0).abs() < 1e-9 && (p.x - 10.0).abs() < 1e-9).collect();
+    edge.sort_by(|a, b| a.0.y.partial_cmp(&b.0.y).unwrap());
+    for (p, v) in &edge { eprintln!("edge y {:.2} g {:.3}", p.y, v); }
+    let mut line: Vec<_> = vals.iter().filter(|(p, _)| (p.y).abs() < 0.8 && ((p.z - 10.0).abs() < 1e-9 || (p.x - 10.0).abs() < 1e-9)).collect();
+    line.sort_by(|a, b| (a.0.x - a.0.z).partial_cmp(&(b.0.x - b.0.z)).unwrap());
+    for (p, v) in &line { eprintln!("line {:.2} {:.2} {:.2} g {:.3}", p.x, p.y, p.z, v); }
+    eprintln!("n {}", vals.len());
+}
+
+#[test]
+#[ignore]
+fn debug_top() {
+    let cube = cube(20.0);
+    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
+    let vals = autoconnect::freeform::thicken::debug_region(&cube, &cup, &ShellSolidOptions::default());
+    let top: Vec<_> = vals.iter().filter(|(p, _)| (p.z - 10.0).abs() < 1e-9).collect();
+    eprintln!("top vertices {}", top.len());
+    for (p, v) in top.iter().filter(|(p, _)| p.x.abs() < 9.99 && p.y.abs() < 9.99) { eprintln!("{:.2} {:.2} g {:.2}", p.x, p.y, v); }
+}
+
+#[test]
+#[ignore]
+fn debug_over() {
+    let cube = cube(20.0);
+    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
+    let solid = solidify(&cube, &cup, &ShellSolidOptions::default()).unwrap();
+    let mut over: Vec<_> = solid.vertices.iter().filter(|p| p.z > 10.0 && p.x.abs() < 10.0 && p.y.abs() < 10.0).map(|p| (10.0 - p.x.abs().max(p.y.abs()), p)).collect();
+    over.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
+    for (d, p) in over.iter().take(30) { eprintln!("inset {:.2} at {:.2} {:.2} {:.2}", d, p.x, p.y, p.z); }
+    // slice at y = 0: vertices near the plane
+    let mut sl: Vec<_> = solid.vertices.iter().filter(|p| p.y.abs() < 0.3 && p.x > 5.0 && p.z > 5.0).collect();
+    sl.sort_by(|a, b| a.z.partial_cmp(&b.z).unwrap());
+    for p in sl { eprintln!("slice {:.2} {:.2} {:.2}", p.x, p.y, p.z); }
+}
+
+#[test]
+#[ignore]
+fn debug_gvals() {
+    let cube = cube(20.0);
+    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
+    let pts: Vec<_> = [(10.13, 13.2), (11.15, 12.62), (12.0, 12.0), (12.95, 10.92), (9.0, 11.7), (10.5, 11.0)].iter().map(|&(x, z)| nalgebra::Point3::new(x, 0.0, z)).collect();
+    let g = autoconnect::freeform::thicken::debug_g(&cube, &cup, &ShellSolidOptions::default(), &pts);
+    for (p, v) in pts.iter().zip(g) { eprintln!("{:.2} {:.2}: {:?}", p.x, p.z, v); }
 }

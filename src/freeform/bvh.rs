@@ -246,6 +246,39 @@ impl TriangleBvh {
         })
     }
 
+    /// Calls `f(triangle, closest point, squared distance)` for every triangle closer to `p`
+    /// than `radius`.
+    pub fn for_each_within(&self, p: &P3, radius: f64, mut f: impl FnMut(usize, &P3, f64)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let r2 = radius * radius;
+        let mut stack = vec![0u32];
+        while let Some(ni) = stack.pop() {
+            let node = &self.nodes[ni as usize];
+            if box_dist2(&node.bbox, p) >= r2 {
+                continue;
+            }
+            if node.count > 0 {
+                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    let (q, _, _) = closest_on_triangle(p, &self.tris[t as usize]);
+                    let dd = (q - p).norm_squared();
+                    if dd < r2 {
+                        f(t as usize, &q, dd);
+                    }
+                }
+            } else {
+                stack.push(node.start);
+                stack.push(node.start + 1);
+            }
+        }
+    }
+
+    /// Unit normal of triangle `t` (zero for a degenerate one).
+    pub fn face_normal(&self, t: usize) -> V3 {
+        self.face_normals[t]
+    }
+
     /// The pseudo-normal of the feature a nearest point lies on (not normalised).
     pub fn pseudo_normal(&self, n: &Nearest) -> V3 {
         match n.feature {

@@ -36,6 +36,7 @@ pub mod holdability;
 pub mod hull;
 pub mod nearest;
 pub(crate) mod refine;
+pub(crate) mod smooth;
 pub mod snapfit;
 pub mod split;
 pub mod symmetry;

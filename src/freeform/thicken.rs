@@ -21,7 +21,7 @@
 //! Far from the object (beyond the layer plus two grid cells) the field is a constant negative
 //! value, so those grid points cost one pruned BVH descent each.
 
-use super::bvh::TriangleBvh;
+use super::bvh::{Nearest, TriangleBvh};
 use super::refine::refine_near_boundary;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
@@ -107,7 +107,8 @@ pub enum SolidError {
 }
 
 /// A smooth function on the object surface: signed distance (mm) to the patch boundary,
-/// positive inside the patch, one value per welded vertex.
+/// positive inside the patch, one value per welded vertex, plus per triangle its linear
+/// interpolant (extended to the whole plane) for the blend in space ([`SurfaceRegion::in_space`]).
 pub(crate) struct SurfaceRegion {
     /// Welded vertex id of every corner of every object triangle.
     corner_ids: Vec<[u32; 3]>,
@@ -115,15 +116,14 @@ pub(crate) struct SurfaceRegion {
     values: Vec<f64>,
     /// Position of every welded vertex.
     positions: Vec<Point3<f64>>,
-    /// Area (a third of the incident triangles' areas) of every welded vertex.
+    /// Per triangle: value at its first corner and in-plane gradient (length at most 2).
+    linear: Vec<(f64, Vector3<f64>)>,
+    /// Per triangle: area.
     areas: Vec<f64>,
 }
 
-/// A uniform hash grid over the region's vertices for kernel-weighted blending in space.
-pub(crate) struct BlendGrid {
-    cell: f64,
-    cells: HashMap<(i64, i64, i64), Vec<u32>>,
-}
+/// Neighbourhood of the blend in space, as a multiple of the distance to the surface.
+const BLEND_REACH: f64 = 1.5;
 
 impl SurfaceRegion {
     /// Builds the region from a triangle set; `smoothing` is the radius (mm) of the smoothing.
@@ -204,35 +204,86 @@ impl SurfaceRegion {
                 }
             })
             .collect();
-        // Laplacian smoothing: spreads over about h * sqrt(iterations / 2) for edge length h.
-        let (mut sum, mut cnt) = (0.0, 0usize);
-        for (v, a) in adj.iter().enumerate() {
-            for &w in a {
-                sum += (pos[w as usize] - pos[v]).norm();
-                cnt += 1;
-            }
+        let raw = values.clone();
+        // Intrinsic (cotangent) diffusion: straight boundaries stay put whatever the triangle
+        // sizes; jagged and sharply curved ones are rounded over about the smoothing radius.
+        if smoothing > 0.0 {
+            let fixed: Vec<bool> = values.iter().map(|v| v.abs() >= 0.5 * far).collect();
+            values = super::smooth::diffuse(&pos, &corner_ids, &values, &fixed, 0.5 * smoothing * smoothing);
         }
-        let h = if cnt > 0 { sum / cnt as f64 } else { 1.0 };
-        let iterations = if smoothing > 0.0 { (2.0 * (smoothing / h).powi(2)).ceil().min(600.0) as usize } else { 0 };
-        let mut next = values.clone();
-        for _ in 0..iterations {
-            for v in 0..nv {
-                if adj[v].is_empty() || values[v].abs() >= far * 0.5 {
-                    continue;
+        // Smoothing only ever shrinks the patch: the chosen triangles were checked not to block
+        // the object's free motions, a larger region might.
+        for (v, r) in values.iter_mut().zip(&raw) {
+            *v = v.min(*r);
+        }
+        let mut linear = Vec::with_capacity(corner_ids.len());
+        let mut areas = Vec::with_capacity(corner_ids.len());
+        for c in &corner_ids {
+            let p = [pos[c[0] as usize], pos[c[1] as usize], pos[c[2] as usize]];
+            let f = [values[c[0] as usize], values[c[1] as usize], values[c[2] as usize]];
+            let n2 = (p[1] - p[0]).cross(&(p[2] - p[0]));
+            let a2 = n2.norm();
+            let mut grad = Vector3::zeros();
+            if a2 > 1e-12 && f.iter().all(|x| x.abs() < 0.5 * far) {
+                let n = n2 / a2;
+                for k in 0..3 {
+                    let e = p[(k + 2) % 3] - p[(k + 1) % 3];
+                    grad += n.cross(&e) * (f[k] / a2);
                 }
-                let mean = adj[v].iter().map(|&w| values[w as usize].clamp(-far, far)).sum::<f64>() / adj[v].len() as f64;
-                next[v] = 0.5 * values[v] + 0.5 * mean;
+                let g = grad.norm();
+                if g > 2.0 {
+                    grad *= 2.0 / g;
+                }
             }
-            std::mem::swap(&mut values, &mut next);
+            linear.push((f[0], grad));
+            areas.push(0.5 * a2);
         }
-        let mut areas = vec![0.0; nv];
-        for (t, c) in corner_ids.iter().enumerate() {
-            let a = object.triangle_area(t) / 3.0;
-            for &v in c {
-                areas[v as usize] += a;
+        SurfaceRegion { corner_ids, values, positions: pos, linear, areas }
+    }
+
+    /// The region value at a point `p` off the surface, `nearest` being its nearest surface point:
+    /// the mean over the triangles within [`BLEND_REACH`] times the distance that face `p` (it lies
+    /// in front of their plane) of each one's linear interpolant at the projection of `p`, or,
+    /// when the projection misses the triangle, at the projection mirrored about the triangle's
+    /// closest point (so a point beyond an edge reads the value as far inside), weighted by how
+    /// directly the triangle faces `p`, its nearness and its area (capped at the ball's
+    /// cross-section). Over a smooth
+    /// surface this is about the value at the nearest point, so the cut `g = 0` stands normal to
+    /// the surface; in the wedge outside a crease, where the nearest point is the same for a
+    /// whole range of directions, the faces on both sides contribute and the cut bisects the
+    /// wedge instead of being undetermined. Continuous in `p`.
+    pub(crate) fn in_space(&self, bvh: &TriangleBvh, p: &Point3<f64>, nearest: &Nearest, first_corners: &[Point3<f64>]) -> f64 {
+        let d0 = nearest.distance;
+        let at_nearest = self.at(nearest.triangle, &nearest.bary);
+        if d0 <= 1e-9 {
+            return at_nearest;
+        }
+        let reach = BLEND_REACH * d0;
+        let inv_reach4 = reach.powi(-4);
+        let (mut sw, mut swg) = (0.0, 0.0);
+        bvh.for_each_within(p, reach, |t, q, d2| {
+            let d = d2.sqrt().max(1e-12);
+            let cos = bvh.face_normal(t).dot(&(p - q)) / d;
+            if cos <= 0.0 {
+                return;
             }
+            let falloff = d.powi(-4) - inv_reach4;
+            if falloff <= 0.0 {
+                return;
+            }
+            let w = cos * cos * falloff * self.areas[t].min(std::f64::consts::PI * (reach * reach - d2));
+            let (f0, grad) = self.linear[t];
+            sw += w;
+            // The interpolant at the closest point mirrored back from the projection of `p`
+            // (the projection itself when it falls inside the triangle).
+            let mirrored = q.coords * 2.0 - p.coords;
+            swg += w * (f0 + grad.dot(&(mirrored - first_corners[t].coords)));
+        });
+        if sw > 0.0 {
+            swg / sw
+        } else {
+            at_nearest
         }
-        SurfaceRegion { corner_ids, values, positions: pos, areas }
     }
 
     /// The value at a point of triangle `t` with barycentric coordinates `bary`.
@@ -241,51 +292,10 @@ impl SurfaceRegion {
         bary[0] * self.values[c[0] as usize] + bary[1] * self.values[c[1] as usize] + bary[2] * self.values[c[2] as usize]
     }
 
-    /// Indexes the vertices whose value is within `band` of zero, in cells of `radius`.
-    pub(crate) fn blend_grid(&self, radius: f64, band: f64) -> BlendGrid {
-        let mut cells: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
-        for (v, p) in self.positions.iter().enumerate() {
-            if self.values[v].abs() <= band && self.areas[v] > 0.0 {
-                cells.entry(cell_of(p, radius)).or_default().push(v as u32);
-            }
-        }
-        BlendGrid { cell: radius, cells }
-    }
-
-    /// The region value blended in space around `p`: the area- and kernel-weighted mean of the
-    /// vertex values within the grid's radius (`None` when no vertex is that close). Unlike the
-    /// value at the nearest surface point it varies across the wedge of space outside a convex
-    /// crease, so a patch boundary running along a crease still gives a crisp cut.
-    pub(crate) fn blended(&self, grid: &BlendGrid, p: &Point3<f64>) -> Option<f64> {
-        let r2 = grid.cell * grid.cell;
-        let (i, j, k) = cell_of(p, grid.cell);
-        let (mut sw, mut swg) = (0.0, 0.0);
-        for di in -1..=1 {
-            for dj in -1..=1 {
-                for dk in -1..=1 {
-                    let Some(list) = grid.cells.get(&(i + di, j + dj, k + dk)) else { continue };
-                    for &v in list {
-                        let d2 = (self.positions[v as usize] - p).norm_squared();
-                        if d2 < r2 {
-                            let w = self.areas[v as usize] * (1.0 - d2 / r2).powi(3);
-                            sw += w;
-                            swg += w * self.values[v as usize];
-                        }
-                    }
-                }
-            }
-        }
-        (sw > 0.0).then(|| swg / sw)
-    }
-
     /// True when some corner of triangle `t` lies in the (smoothed) region.
     pub(crate) fn touches(&self, t: usize) -> bool {
         self.corner_ids[t].iter().any(|&v| self.values[v as usize] > 0.0)
     }
-}
-
-fn cell_of(p: &Point3<f64>, cell: f64) -> (i64, i64, i64) {
-    ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64)
 }
 
 fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Result<(), SolidError> {
@@ -368,6 +378,31 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
     Err(SolidError::NotPrintable(last))
 }
 
+#[doc(hidden)]
+/// Debug: the refined surface's welded vertices and region values.
+pub fn debug_region(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Vec<(Point3<f64>, f64)> {
+    let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
+    let r = refine_near_boundary(object, shell, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
+    let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
+    let region = SurfaceRegion::new(&r.mesh, &patch, opts.smoothing);
+    region.positions.iter().copied().zip(region.values.iter().copied()).collect()
+}
+
+#[doc(hidden)]
+/// Debug: nearest-point and blended region values at points.
+pub fn debug_g(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions, pts: &[Point3<f64>]) -> Vec<(f64, f64)> {
+    let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
+    let r = refine_near_boundary(object, shell, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
+    let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
+    let region = SurfaceRegion::new(&r.mesh, &patch, opts.smoothing);
+    let bvh = TriangleBvh::new(&r.mesh);
+    let first_corners: Vec<Point3<f64>> = r.mesh.triangles.iter().map(|t| r.mesh.vertices[t[0] as usize]).collect();
+    pts.iter().map(|p| {
+        let n = bvh.nearest(p, 100.0).unwrap();
+        (region.at(n.triangle, &n.bary), region.in_space(&bvh, p, &n, &first_corners))
+    }).collect()
+}
+
 /// Separates distinct vertices that sit at exactly the same position (sheets the mesher pinched
 /// together at one point): each moves `offset` mm towards the centre of its own incident
 /// triangles, so the mesh is manifold by position too, as STL readers and slicers judge it.
@@ -428,11 +463,11 @@ fn shell_level_set(
     let shift = Vector3::new(shift, 0.7 * shift, 0.4 * shift);
     let bounds = Aabb { min: bounds.min - grow - shift, max: bounds.max + grow };
     let mid = c + 0.5 * t;
-    // Near the patch boundary the region value comes from a kernel blend in space (see
-    // `SurfaceRegion::blended`); farther inside or outside the nearest point's value keeps its sign.
-    let radius = reach;
-    let band = 2.0 * radius + res;
-    let grid = region.blend_grid(radius, 2.0 * band);
+    // Near the patch boundary the region value comes from the blend in space (see
+    // `SurfaceRegion::in_space`); farther inside or outside the nearest point's value keeps its
+    // sign (the blend differs from it by at most about twice the blend's reach).
+    let band = 2.0 * (BLEND_REACH + 1.0) * reach + res;
+    let first_corners: Vec<Point3<f64>> = object.triangles.iter().map(|t| object.vertices[t[0] as usize]).collect();
     let field = |q: [f64; 3]| -> f64 {
         let p = Point3::new(q[0], q[1], q[2]);
         let Some(n) = bvh.nearest(&p, reach) else {
@@ -445,7 +480,7 @@ fn shell_level_set(
             return layer;
         }
         let g = region.at(n.triangle, &n.bary);
-        let g = if g.abs() > band { g } else { region.blended(&grid, &p).unwrap_or(g) };
+        let g = if g.abs() > band || !outside { g } else { region.in_space(bvh, &p, &n, &first_corners) };
         layer.min(g)
     };
     Ok(Solid::level_set(field, bounds, res, 0.0)?)
@@ -498,32 +533,5 @@ mod tests {
         assert!(e.contains("resolution_mm"), "{e}");
         assert!(matches!(solidify(&m, &[], &Default::default()), Err(SolidError::EmptyShell)));
         assert!(matches!(solidify(&m, &[99], &Default::default()), Err(SolidError::TriangleOutOfRange { index: 99, .. })));
-    }
-}
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
-    #[test]
-    fn debug_cube() {
-        let cube = Solid::cube([20.0; 3], true).unwrap().to_mesh();
-        let cup: Vec<usize> = (0..cube.triangles.len()).filter(|&t| cube.normal(t).z < 0.5).collect();
-        let opts = ShellSolidOptions::default();
-        let r = refine_near_boundary(&cube, &cup, 1.5, 7.5, 400000);
-        let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
-        let bvh = TriangleBvh::new(&r.mesh);
-        let region = SurfaceRegion::new(&r.mesh, &patch, 3.0);
-        let s = shell_level_set(&bvh, &region, &r.mesh, &opts, 0.37).unwrap();
-        let m = s.to_mesh();
-        eprintln!("nv {} nt {} genus {} vol {}", m.vertices.len(), m.triangles.len(), s.genus(), s.volume());
-        let mut pos = std::collections::HashMap::new();
-        let mut dup = 0;
-        for p in &m.vertices { if pos.insert([p.x.to_bits(),p.y.to_bits(),p.z.to_bits()], 1).is_some() { dup += 1; } }
-        eprintln!("dup positions {dup}");
-        let rep = crate::mesh::check::inspect(&m);
-        eprintln!("{rep:?}");
-        let hi: Vec<_> = m.vertices.iter().filter(|p| p.z > 10.5).collect();
-        eprintln!("above top: {} e.g. {:?}", hi.len(), &hi[..hi.len().min(8)]);
-        for t in 0..m.triangles.len() { if m.triangle_area(t) < 1e-9 { eprintln!("degenerate at {:?}", m.corners(t)[0]); } }
-        for c in s.decompose() { let cm = c.to_mesh(); let r = crate::mesh::check::inspect(&cm); eprintln!("comp vol {:.3} nt {} genus {} nonman {} degen {} bbox {:?}", c.volume(), cm.triangles.len(), c.genus(), r.nonmanifold_edges, r.degenerate_triangles, cm.bbox()); }
     }
 }
