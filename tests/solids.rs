@@ -229,3 +229,67 @@ fn debug_gvals() {
     let g = autoconnect::freeform::thicken::debug_g(&cube, &cup, &ShellSolidOptions::default(), &pts);
     for (p, v) in pts.iter().zip(g) { eprintln!("{:.2} {:.2}: {:?}", p.x, p.z, v); }
 }
+
+#[test]
+#[ignore]
+fn debug_mug() {
+    use autoconnect::freeform::bvh::TriangleBvh;
+    let mug = mug();
+    let b = mug.bbox();
+    let zmid = b.center().z;
+    let patch = select(&mug, |t| mug.barycentre(t).z < zmid && mug.normal(t).z < 0.2);
+    let opts = ShellSolidOptions::default();
+    let solid = solidify(&mug, &patch, &opts).unwrap();
+    let ob = TriangleBvh::with_robust_signs(&mug);
+    eprintln!("unreliable {}", ob.unreliable_count());
+    let sb = TriangleBvh::new(&solid);
+    for p in &solid.vertices { let d = ob.signed_distance(p, 10.0).unwrap_or(10.0); if d < 0.1 { let n = ob.nearest(p, 10.0).unwrap(); eprintln!("solid v d {d:.3} at {:.2} {:.2} {:.2} w {} tri {}", p.x, p.y, p.z, ob.winding(p), n.triangle); } }
+    for p in &mug.vertices { if sb.contains(p) { let n = sb.nearest(p, 10.0).unwrap(); eprintln!("mug v inside solid at {:.2} {:.2} {:.2}, mug winding {} depth {:.3}", p.x, p.y, p.z, ob.winding(p), n.distance); } }
+    let mut cnt = 0;
+    for t in 0..solid.triangles.len() { if ob.hits_swept_triangle(&solid.corners(t), &Vector3::zeros()) { cnt += 1; if cnt < 20 { let c = solid.barycentre(t); eprintln!("tri hit at {:.2} {:.2} {:.2} d {:?}", c.x, c.y, c.z, ob.signed_distance(&c, 10.0)); } } }
+    eprintln!("{cnt} solid triangles hit the mug");
+}
+
+#[test]
+#[ignore]
+fn debug_mug_selfx() {
+    use autoconnect::freeform::bvh::TriangleBvh;
+    let mug = mug();
+    let ob = TriangleBvh::new(&mug);
+    let mut hits = Vec::new();
+    for t in 0..mug.triangles.len() {
+        let c = mug.corners(t);
+        let m = mug.barycentre(t);
+        let r = c.iter().map(|p| (p - m).norm()).fold(0.0, f64::max);
+        let mut cand = Vec::new();
+        ob.for_each_within(&m, r + 1e-9, |u, _, _| {
+            let shares = mug.triangles[u].iter().any(|a| mug.triangles[t].iter().any(|b| mug.vertices[*a as usize] == mug.vertices[*b as usize]));
+            if !shares { cand.push(u); }
+        });
+        if cand.is_empty() { continue; }
+        let sub = mug.submesh(&cand);
+        if TriangleBvh::new(&sub).hits_swept_triangle(&c, &Vector3::zeros()) { hits.push(t); }
+    }
+    eprintln!("{} self-intersecting triangles", hits.len());
+    for &t in hits.iter().take(40) { eprintln!("  {t} at {:?}", mug.barycentre(t).coords.as_slice()); }
+}
+
+#[test]
+#[ignore]
+fn debug_mug_spot() {
+    use autoconnect::freeform::bvh::TriangleBvh;
+    let mug = mug();
+    let ob = TriangleBvh::with_robust_signs(&mug);
+    for c in [nalgebra::Point3::new(47.24, -7.51, -19.57), nalgebra::Point3::new(-40.2, 14.5, -35.3), nalgebra::Point3::new(17.80, -24.44, -37.79)] {
+        eprintln!("around {c:?}");
+        let mut list = Vec::new();
+        ob.for_each_within(&c, 3.0, |t, _, d2| list.push((d2.sqrt(), t)));
+        list.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+        for (d, t) in list.iter().take(14) { let n = mug.normal(*t); eprintln!("  t {t} d {d:.2} area {:.2} n {:.2} {:.2} {:.2} bc {:?}", mug.triangle_area(*t), n.x, n.y, n.z, mug.barycentre(*t).coords.as_slice()); }
+        // Probe along the axes: signed distance profile
+        for dir in [Vector3::x(), Vector3::y(), Vector3::z()] {
+            let prof: Vec<String> = (-8..=8).map(|i| { let p = c + dir * (i as f64 * 0.5); format!("{:.1}", ob.signed_distance(&p, 20.0).unwrap_or(99.0)) }).collect();
+            eprintln!("  profile {:?}: {}", dir.as_slice(), prof.join(" "));
+        }
+    }
+}

@@ -62,7 +62,13 @@ pub struct TriangleBvh {
     /// Per triangle, per corner: welded vertex id.
     corner_ids: Vec<[u32; 3]>,
     vertex_normals: Vec<V3>,
+    /// Per triangle: its pseudo-normal sign cannot be trusted (it or a neighbour crosses or
+    /// lies inside another part of the surface); empty when not checked ([`Self::with_robust_signs`]).
+    unreliable: Vec<bool>,
 }
+
+/// Directions of the rays that count windings (fixed, far from the axes and from each other).
+const RAYS: [[f64; 3]; 3] = [[0.5123, 0.6271, 0.5867], [-0.7013, 0.1937, 0.6861], [0.2417, -0.8893, 0.3883]];
 
 impl TriangleBvh {
     /// Builds the tree (median split on the longest centroid axis) and the pseudo-normals.
@@ -117,6 +123,7 @@ impl TriangleBvh {
             edge_normals,
             corner_ids,
             vertex_normals,
+            unreliable: Vec::new(),
         };
         bvh.build();
         bvh
@@ -168,6 +175,128 @@ impl TriangleBvh {
             self.nodes[ni].count = 0;
             stack.push((left, s, mid));
             stack.push((left + 1, mid, e));
+        }
+    }
+
+    /// [`Self::new`], then finds the triangles near which the pseudo-normal sign is unreliable:
+    /// those crossing another non-adjacent triangle, those lying inside another part of the
+    /// surface (the point just off their outer side has a nonzero winding number), and their
+    /// neighbours. There [`Self::is_outside`] (and so the signed distance and containment tests)
+    /// count windings along rays instead, so a self-intersecting scan (overlapping shells) is
+    /// judged as the union of the volumes it encloses.
+    pub fn with_robust_signs(mesh: &Mesh) -> Self {
+        let mut b = TriangleBvh::new(mesh);
+        let n = b.tris.len();
+        let diag = (b.bbox().max - b.bbox().min).norm().max(1e-9);
+        let eps = 1e-6 * diag;
+        let bad: Vec<bool> = (0..n)
+            .map(|t| {
+                let tri = b.tris[t];
+                let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
+                let r = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+                let me = SweptTriangle::new(&tri, &V3::zeros());
+                let mut crosses = false;
+                b.for_each_within(&c, r + eps, |u, _, _| {
+                    if crosses || u == t || b.corner_ids[u].iter().any(|x| b.corner_ids[t].contains(x)) {
+                        return;
+                    }
+                    crosses = me.touches_triangle(&b.tris[u]);
+                });
+                crosses || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
+            })
+            .collect();
+        if bad.iter().any(|&x| x) {
+            let mut vbad = vec![false; b.vertex_normals.len()];
+            for t in 0..n {
+                if bad[t] {
+                    for &v in &b.corner_ids[t] {
+                        vbad[v as usize] = true;
+                    }
+                }
+            }
+            b.unreliable = b.corner_ids.iter().map(|c| c.iter().any(|&v| vbad[v as usize])).collect();
+        } else {
+            b.unreliable = vec![false; n];
+        }
+        b
+    }
+
+    /// Number of triangles [`Self::with_robust_signs`] found unreliable for the sign.
+    pub fn unreliable_count(&self) -> usize {
+        self.unreliable.iter().filter(|&&x| x).count()
+    }
+
+    /// Winding number of the surface around `p` along one ray (signed crossings).
+    fn ray_winding(&self, p: &P3, dir: &V3) -> i32 {
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        let inv = V3::new(1.0 / dir.x, 1.0 / dir.y, 1.0 / dir.z);
+        let mut w = 0;
+        let mut stack = vec![0u32];
+        while let Some(ni) = stack.pop() {
+            let node = &self.nodes[ni as usize];
+            // Slab test of the ray p + s dir, s >= 0.
+            let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+            for k in 0..3 {
+                let a = (node.bbox.min[k] - p[k]) * inv[k];
+                let b = (node.bbox.max[k] - p[k]) * inv[k];
+                lo = lo.max(a.min(b));
+                hi = hi.min(a.max(b));
+            }
+            if lo > hi {
+                continue;
+            }
+            if node.count > 0 {
+                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    let [a, b, c] = self.tris[t as usize];
+                    let (e1, e2) = (b - a, c - a);
+                    let h = dir.cross(&e2);
+                    let det = e1.dot(&h);
+                    if det.abs() < 1e-300 {
+                        continue;
+                    }
+                    let f = 1.0 / det;
+                    let s = p - a;
+                    let u = f * s.dot(&h);
+                    if !(0.0..1.0).contains(&u) {
+                        continue;
+                    }
+                    let q = s.cross(&e1);
+                    let v = f * dir.dot(&q);
+                    if v < 0.0 || u + v >= 1.0 {
+                        continue;
+                    }
+                    if f * e2.dot(&q) > 0.0 {
+                        w += if det > 0.0 { -1 } else { 1 };
+                    }
+                }
+            } else {
+                stack.push(node.start);
+                stack.push(node.start + 1);
+            }
+        }
+        w
+    }
+
+    /// Winding number of the (closed, outward-oriented) surface around `p`: the majority of three
+    /// ray counts (1 inside a simple closed surface, 0 outside, 2 where two shells overlap).
+    pub fn winding(&self, p: &P3) -> i32 {
+        let w: Vec<i32> = RAYS.iter().map(|d| self.ray_winding(p, &V3::new(d[0], d[1], d[2]))).collect();
+        if w[0] == w[1] || w[0] == w[2] {
+            w[0]
+        } else {
+            w[1]
+        }
+    }
+
+    /// True when `p`, whose nearest surface point is `n`, lies outside: the pseudo-normal sign,
+    /// or a winding count where that sign is unreliable (see [`Self::with_robust_signs`]).
+    pub fn is_outside(&self, p: &P3, n: &Nearest) -> bool {
+        if self.unreliable.get(n.triangle).copied().unwrap_or(false) {
+            self.winding(p) <= 0
+        } else {
+            self.pseudo_normal(n).dot(&(p - n.point)) >= 0.0
         }
     }
 
@@ -292,7 +421,7 @@ impl TriangleBvh {
     /// `max_distance` (then only `|d| > max_distance` is known).
     pub fn signed_distance(&self, p: &P3, max_distance: f64) -> Option<f64> {
         let n = self.nearest(p, max_distance)?;
-        Some(if self.pseudo_normal(&n).dot(&(p - n.point)) < 0.0 { -n.distance } else { n.distance })
+        Some(if self.is_outside(p, &n) { n.distance } else { -n.distance })
     }
 
     /// True when `p` lies inside the closed surface (pseudo-normal sign of the nearest feature).

@@ -34,6 +34,7 @@ pub mod geodesic;
 pub mod growth;
 pub mod holdability;
 pub mod hull;
+pub(crate) mod keepout;
 pub mod nearest;
 pub(crate) mod refine;
 pub(crate) mod smooth;

@@ -22,6 +22,7 @@
 //! value, so those grid points cost one pruned BVH descent each.
 
 use super::bvh::{Nearest, TriangleBvh};
+use super::keepout;
 use super::refine::refine_near_boundary;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
@@ -351,14 +352,26 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
     } else {
         (object.clone(), shell_triangles.to_vec())
     };
-    let bvh = TriangleBvh::new(&surface);
+    let bvh = TriangleBvh::with_robust_signs(&surface);
     let region = SurfaceRegion::new(&surface, &patch, opts.smoothing);
     // Marching tetrahedra may snap two sheets onto one position where the field's zero sets
     // nearly touch (a manifold mesh by index, not by position, which slicers reject); such
     // coincidences depend on the grid, so a shifted grid is tried before giving up.
     let mut last = String::new();
     for shift in [0.0, 0.37, 0.61] {
-        let solid = shell_level_set(&bvh, &region, &surface, opts, shift * opts.resolution_mm)?;
+        let mut solid = shell_level_set(&bvh, &region, &surface, opts, shift * opts.resolution_mm)?;
+        // Where the grid could not resolve the object (features thinner than a cell), carve the
+        // clearance out of the solid on finer grids.
+        let min_gap = 0.75 * opts.clearance_mm;
+        let mut fine = 0.25 * opts.resolution_mm;
+        for _ in 0..3 {
+            let bad = keepout::violations(&bvh, &solid.to_mesh(), min_gap);
+            if bad.is_empty() {
+                break;
+            }
+            solid = keepout::carve(&solid, &bvh, &bad, opts.clearance_mm + 0.1 * fine, fine)?;
+            fine *= 0.5;
+        }
         let mut parts: Vec<Solid> = solid.decompose();
         let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
         parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
@@ -369,6 +382,7 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
         if mesh.is_empty() {
             return Err(SolidError::Vanished { smoothing: opts.smoothing });
         }
+        keepout::push_clear(&bvh, &mut mesh, opts.clearance_mm);
         unpinch(&mut mesh, 1e-3);
         match crate::mesh::check::inspect(&mesh).problems() {
             None => return Ok(mesh),
@@ -473,7 +487,7 @@ fn shell_level_set(
         let Some(n) = bvh.nearest(&p, reach) else {
             return -margin;
         };
-        let outside = bvh.pseudo_normal(&n).dot(&(p - n.point)) >= 0.0;
+        let outside = bvh.is_outside(&p, &n);
         let phi = if outside { n.distance } else { -n.distance };
         let layer = 0.5 * t - (phi - mid).abs();
         if layer <= -margin {

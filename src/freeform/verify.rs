@@ -42,7 +42,7 @@ impl ClearanceReport {
 /// Measures how `solid` sits against `object`: surface intersections, vertices inside the other
 /// body and the smallest vertex-to-surface gap.
 pub fn clearance_report(object: &Mesh, solid: &Mesh) -> ClearanceReport {
-    let ob = TriangleBvh::new(object);
+    let ob = TriangleBvh::with_robust_signs(object);
     let sb = TriangleBvh::new(solid);
     clearance_report_with(&ob, object, &sb, solid)
 }

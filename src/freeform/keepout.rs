@@ -1,0 +1,108 @@
+//! Keeping a meshed solid clear of the object where the level-set grid could not resolve it.
+//!
+//! The shell's level set is sampled on a grid of the output resolution, so object features
+//! thinner than a grid cell (fins, lips and slivers of scanned meshes) can be swallowed by the
+//! solid, and the mesher's linear interpolation can pull vertices a fraction of a cell towards
+//! the object. [`violations`] finds every place where the meshed solid crosses the object or
+//! comes closer than a gap; [`carve`] subtracts from the solid, around those places only, the
+//! object dilated by the clearance, meshed on a grid four times finer (manifold booleans, so the
+//! result stays watertight); [`push_clear`] finally moves the few vertices still short of the
+//! clearance out onto it.
+
+use super::bvh::TriangleBvh;
+use crate::manifold::{ManifoldError, Solid};
+use crate::mesh::{Aabb, Mesh};
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+use std::collections::HashSet;
+
+/// Signed distance to the object with the robust sign, or `None` beyond `max`.
+fn signed(bvh: &TriangleBvh, p: &Point3<f64>, max: f64) -> Option<(f64, Point3<f64>)> {
+    let n = bvh.nearest(p, max)?;
+    Some((if bvh.is_outside(p, &n) { n.distance } else { -n.distance }, n.point))
+}
+
+/// Points of `solid` where it crosses the object or where a vertex or triangle centre comes
+/// closer than `min_gap` to it (inside counts as closer).
+pub(crate) fn violations(bvh: &TriangleBvh, solid: &Mesh, min_gap: f64) -> Vec<Point3<f64>> {
+    let sd: Vec<f64> = solid.vertices.par_iter().map(|p| signed(bvh, p, f64::INFINITY).map_or(f64::INFINITY, |s| s.0)).collect();
+    let unsigned: Vec<f64> = sd.iter().map(|d| d.abs()).collect();
+    let mut out: Vec<Point3<f64>> =
+        solid.vertices.iter().zip(&sd).filter(|(_, d)| **d < min_gap).map(|(p, _)| *p).collect();
+    let tris: Vec<Point3<f64>> = (0..solid.triangles.len())
+        .into_par_iter()
+        .filter_map(|t| {
+            let c = solid.corners(t);
+            let longest = (c[1] - c[0]).norm().max((c[2] - c[1]).norm()).max((c[0] - c[2]).norm());
+            let dmin = solid.triangles[t].iter().map(|&v| unsigned[v as usize]).fold(f64::INFINITY, f64::min);
+            if dmin > longest + min_gap {
+                return None;
+            }
+            let centre = solid.barycentre(t);
+            let close = signed(bvh, &centre, min_gap).is_some_and(|s| s.0 < min_gap);
+            (close || bvh.hits_swept_triangle(&c, &Vector3::zeros())).then_some(centre)
+        })
+        .collect();
+    out.extend(tris);
+    out
+}
+
+/// Subtracts from `solid`, in boxes around `points`, the set of points closer than `clearance`
+/// to the object (meshed at `resolution`).
+pub(crate) fn carve(
+    solid: &Solid,
+    bvh: &TriangleBvh,
+    points: &[Point3<f64>],
+    clearance: f64,
+    resolution: f64,
+) -> Result<Solid, ManifoldError> {
+    let cell = (8.0 * resolution).max(2.0);
+    let cells: HashSet<(i64, i64, i64)> = points
+        .iter()
+        .map(|p| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64))
+        .collect();
+    let margin = clearance + 4.0 * resolution;
+    let pieces: Vec<Solid> = cells
+        .into_par_iter()
+        .filter_map(|(i, j, k)| {
+            let lo = Point3::new(i as f64 * cell, j as f64 * cell, k as f64 * cell);
+            let bounds = Aabb { min: lo - Vector3::repeat(margin), max: lo + Vector3::repeat(cell + margin) };
+            let cap = 4.0 * resolution;
+            let field = |q: [f64; 3]| -> f64 {
+                let p = Point3::new(q[0], q[1], q[2]);
+                match signed(bvh, &p, clearance + cap) {
+                    Some((d, _)) => (clearance - d).min(cap),
+                    None => -cap,
+                }
+            };
+            Solid::level_set(field, bounds, resolution, 0.0).ok().filter(|s| !s.is_empty())
+        })
+        .collect();
+    if pieces.is_empty() {
+        return Ok(solid.clone());
+    }
+    let keep = Solid::union_all(&pieces)?;
+    solid.difference(&keep)
+}
+
+/// Moves every vertex closer than `0.9 * clearance` to the object (or inside it) out along the
+/// direction away from its nearest object point until it is `clearance` away. Returns how many
+/// vertices moved.
+pub(crate) fn push_clear(bvh: &TriangleBvh, mesh: &mut Mesh, clearance: f64) -> usize {
+    let moves: Vec<(usize, Point3<f64>)> = mesh
+        .vertices
+        .par_iter()
+        .enumerate()
+        .filter_map(|(v, p)| {
+            let n = bvh.nearest(p, 0.9 * clearance)?;
+            let outside = bvh.is_outside(p, &n);
+            let away = if outside { p - n.point } else { n.point - p };
+            let dir = away.try_normalize(1e-12).or_else(|| bvh.pseudo_normal(&n).try_normalize(1e-12))?;
+            Some((v, n.point + dir * clearance))
+        })
+        .collect();
+    for &(v, p) in &moves {
+        mesh.vertices[v] = p;
+    }
+    moves.len()
+}
