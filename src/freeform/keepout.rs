@@ -48,20 +48,21 @@ pub(crate) fn violations(bvh: &TriangleBvh, solid: &Mesh, min_gap: f64) -> Vec<P
 }
 
 /// Subtracts from `solid`, in boxes around `points`, the set of points closer than `clearance`
-/// to the object (meshed at `resolution`).
+/// to the object but not deeper inside it than `depth` (meshed at `resolution`).
 pub(crate) fn carve(
     solid: &Solid,
     bvh: &TriangleBvh,
     points: &[Point3<f64>],
     clearance: f64,
     resolution: f64,
+    depth: f64,
 ) -> Result<Solid, ManifoldError> {
-    let cell = (8.0 * resolution).max(2.0);
+    let cell = (12.0 * resolution).max(2.0);
     let cells: HashSet<(i64, i64, i64)> = points
         .iter()
         .map(|p| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64))
         .collect();
-    let margin = clearance + 4.0 * resolution;
+    let margin = clearance + 2.0 * resolution;
     let pieces: Vec<Solid> = cells
         .into_par_iter()
         .filter_map(|(i, j, k)| {
@@ -70,8 +71,11 @@ pub(crate) fn carve(
             let cap = 4.0 * resolution;
             let field = |q: [f64; 3]| -> f64 {
                 let p = Point3::new(q[0], q[1], q[2]);
-                match signed(bvh, &p, clearance + cap) {
-                    Some((d, _)) => (clearance - d).min(cap),
+                // Only a band of the object's surface, from `depth` inside to the clearance
+                // outside: the solid never reaches deeper (its own field is negative there), and
+                // a band has far fewer triangles than the object's interior closed by the box.
+                match signed(bvh, &p, clearance + depth) {
+                    Some((d, _)) => (clearance - d).min(d + depth).min(cap),
                     None => -cap,
                 }
             };
@@ -81,8 +85,9 @@ pub(crate) fn carve(
     if pieces.is_empty() {
         return Ok(solid.clone());
     }
-    let keep = Solid::union_all(&pieces)?;
-    solid.difference(&keep)
+    let mut all = vec![solid.clone()];
+    all.extend(pieces);
+    Solid::difference_all(&all)
 }
 
 /// Moves every vertex closer than `0.9 * clearance` to the object (or inside it) out along the

@@ -1,1 +1,242 @@
-//! Splitting a shell that has no free motion into parts that can be put on.
+//! Splitting a closed shell that wraps its object fully into parts that each come off it.
+//!
+//! [`split_solid`] cuts the thickened shell with each candidate plane in turn (manifold's
+//! plane split), and for each half searches for a direction in the half's side of the plane
+//! (the normal itself first, then tilted by 25 and 50 degrees in eight azimuths) along which
+//! it slides off the object without touching it ([`super::verify::slides_out_with`], an exact
+//! swept test). The first plane whose halves both come off wins; snap-fits
+//! ([`super::snapfit`]) are added at the cut, and every part is checked watertight
+//! ([`crate::mesh::check`]) and clear of the object ([`super::verify::clearance_report`]).
+
+use super::bvh::TriangleBvh;
+use super::snapfit::{joint, SnapFitSize, SnapSite};
+use super::thicken::SolidError;
+use super::verify::{clearance_report, escape_distance, slides_out_with};
+use crate::manifold::Solid;
+use crate::mesh::{check, Mesh};
+use nalgebra::{Matrix3, Point3, SymmetricEigen, Vector3};
+
+/// A cutting plane (world mm).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplitPlane {
+    /// A point on the plane.
+    pub point: Point3<f64>,
+    /// Its normal (any length; normalised when used). Part 0 lies on this side.
+    pub normal: Vector3<f64>,
+}
+
+/// One printable part of a split shell and the direction it comes off the object.
+#[derive(Clone, Debug)]
+pub struct ShellPart {
+    /// The part (closed, outward oriented).
+    pub mesh: Mesh,
+    /// Unit direction the part moves to come off the object.
+    pub removal: Vector3<f64>,
+}
+
+/// Options of [`split_solid`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplitOptions {
+    /// Gap between the object and the parts, and between moving snap-fit features, mm.
+    pub clearance_mm: f64,
+    /// Add snap-fits at the cut.
+    pub snap_fits: bool,
+    /// Number of snap-fit joints around the cut (spread evenly by angle).
+    pub snap_count: usize,
+    /// Sizes of the snap-fit features.
+    pub snap_size: SnapFitSize,
+}
+
+impl Default for SplitOptions {
+    fn default() -> Self {
+        SplitOptions { clearance_mm: 0.2, snap_fits: true, snap_count: 4, snap_size: SnapFitSize::default() }
+    }
+}
+
+/// Principal axes (unit, longest spread first) and area-weighted centroid of a surface.
+fn principal_axes(object: &Mesh) -> (Point3<f64>, [Vector3<f64>; 3]) {
+    let n = object.triangles.len();
+    let areas: Vec<f64> = (0..n).map(|t| object.triangle_area(t)).collect();
+    let total: f64 = areas.iter().sum::<f64>().max(1e-300);
+    let c = Point3::from((0..n).map(|t| object.barycentre(t).coords * areas[t]).sum::<Vector3<f64>>() / total);
+    let mut cov = Matrix3::zeros();
+    for t in 0..n {
+        let d = object.barycentre(t) - c;
+        cov += d * d.transpose() * areas[t];
+    }
+    let eig = SymmetricEigen::new(cov / total);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    (c, idx.map(|k| eig.eigenvectors.column(k).into_owned()))
+}
+
+/// Planes to split along when the user gave none: the object's reflective symmetry planes
+/// ([`super::symmetry::symmetry_planes`], whose tolerances are relative to the object's size,
+/// so it runs on the world mesh directly), best first; then the planes through the centroid
+/// perpendicular to the principal axes, longest axis first (skipping normals within 10 degrees
+/// of a plane already listed).
+pub fn default_split_planes(object: &Mesh) -> Vec<SplitPlane> {
+    if object.triangles.is_empty() {
+        return Vec::new();
+    }
+    let mut out: Vec<SplitPlane> =
+        super::symmetry::symmetry_planes(object).into_iter().map(|p| SplitPlane { point: p.point, normal: p.normal }).collect();
+    let (c, axes) = principal_axes(object);
+    for a in axes {
+        if out.iter().all(|p| p.normal.normalize().dot(&a).abs() < 10f64.to_radians().cos()) {
+            out.push(SplitPlane { point: c, normal: a });
+        }
+    }
+    out
+}
+
+/// Candidate removal directions in the half-space of `axis`: the axis, then tilted.
+fn directions(axis: &Vector3<f64>) -> Vec<Vector3<f64>> {
+    let a = axis.normalize();
+    let u = if a.x.abs() < 0.9 { Vector3::x().cross(&a).normalize() } else { Vector3::y().cross(&a).normalize() };
+    let v = a.cross(&u);
+    let mut out = vec![a];
+    for tilt in [25f64, 50.0] {
+        let t = tilt.to_radians();
+        for k in 0..8 {
+            let phi = k as f64 * std::f64::consts::TAU / 8.0;
+            out.push(a * t.cos() + (u * phi.cos() + v * phi.sin()) * t.sin());
+        }
+    }
+    out
+}
+
+/// The first direction along which `part` comes off the object, if any.
+fn removal_direction(ob: &TriangleBvh, object: &Mesh, part: &Mesh, axis: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let pb = TriangleBvh::new(part);
+    directions(axis).into_iter().find(|d| {
+        // The part moving along d is the object moving along -d relative to it.
+        let back = -d;
+        slides_out_with(ob, object, &pb, part, &back, escape_distance(object, part, &back))
+    })
+}
+
+/// Sites for `count` joints: for evenly spread in-plane directions, the solid's outermost
+/// vertex near the plane in that direction.
+fn snap_sites(solid: &Mesh, point: &Point3<f64>, n: &Vector3<f64>, count: usize, band: f64) -> Vec<SnapSite> {
+    let u = if n.x.abs() < 0.9 { Vector3::x().cross(n).normalize() } else { Vector3::y().cross(n).normalize() };
+    let v = n.cross(&u);
+    let near: Vec<Point3<f64>> = solid.vertices.iter().filter(|p| n.dot(&(*p - point)).abs() < band).copied().collect();
+    let mut sites = Vec::new();
+    for k in 0..count {
+        let phi = k as f64 * std::f64::consts::TAU / count as f64;
+        let dir = u * phi.cos() + v * phi.sin();
+        // Outermost vertex within a narrow angular sector around dir.
+        let best = near
+            .iter()
+            .filter(|p| {
+                let r = **p - point;
+                let inplane = r - n * n.dot(&r);
+                inplane.norm() > 0.0 && inplane.normalize().dot(&dir) > 0.97
+            })
+            .max_by(|a, b| dir.dot(&(**a - point)).total_cmp(&dir.dot(&(**b - point))));
+        if let Some(p) = best {
+            let r = *p - point;
+            let radial = dir.dot(&r);
+            sites.push(SnapSite { point: point + dir * radial, radial: dir });
+        }
+    }
+    sites
+}
+
+fn mesh_of(s: &Solid) -> Mesh {
+    s.to_mesh()
+}
+
+/// Cuts `solid` (a thickened shell around `object`) with the first of `planes` that yields two
+/// parts that each slide off the object, adds snap-fits at the cut when `opts.snap_fits`
+/// (cantilever hooks on part 0, matching slots with the clearance on part 1), checks every part
+/// watertight and clear of the object, and returns the parts (part 0 on the plane normal's
+/// side). Errors: [`SolidError::BadPlane`] for a degenerate plane, [`SolidError::NoSplitPlane`]
+/// (with each plane's reason) when no plane works.
+pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &SplitOptions) -> Result<Vec<ShellPart>, SolidError> {
+    if object.triangles.is_empty() {
+        return Err(SolidError::BadObject("it has no triangles".into()));
+    }
+    if !(opts.clearance_mm.is_finite() && opts.clearance_mm >= 0.0) {
+        return Err(SolidError::BadOption { name: "clearance_mm", value: opts.clearance_mm, fix: "must be zero or positive".into() });
+    }
+    let whole = Solid::from_mesh(solid)?;
+    let ob = TriangleBvh::with_robust_signs(object);
+    let mut reasons = Vec::new();
+    for (i, plane) in planes.iter().enumerate() {
+        let Some(n) = plane.normal.try_normalize(1e-12) else {
+            return Err(SolidError::BadPlane(format!("plane {i} has a zero normal")));
+        };
+        if !(plane.point.coords.iter().all(|x| x.is_finite()) && n.iter().all(|x| x.is_finite())) {
+            return Err(SolidError::BadPlane(format!("plane {i} is not finite")));
+        }
+        let offset = n.dot(&plane.point.coords);
+        let (a, b) = whole.split_by_plane([n.x, n.y, n.z], offset)?;
+        if a.is_empty() || b.is_empty() {
+            reasons.push(format!("plane {i} misses the solid"));
+            continue;
+        }
+        let (ma, mb) = (mesh_of(&a), mesh_of(&b));
+        let Some(da) = removal_direction(&ob, object, &ma, &n) else {
+            reasons.push(format!("plane {i}: part 0 cannot come off"));
+            continue;
+        };
+        let Some(db) = removal_direction(&ob, object, &mb, &-n) else {
+            reasons.push(format!("plane {i}: part 1 cannot come off"));
+            continue;
+        };
+        let (mut a, mut b) = (a, b);
+        if opts.snap_fits && opts.snap_count > 0 {
+            let wall = wall_thickness(&ob, &ma);
+            let sites = snap_sites(solid, &plane.point, &n, opts.snap_count, 1.0);
+            let mut adds = vec![a.clone()];
+            let mut cuts = vec![b.clone()];
+            for s in &sites {
+                let (add, cut) = joint(s, &n, wall, opts.clearance_mm, &opts.snap_size)?;
+                adds.push(add);
+                cuts.push(cut);
+            }
+            a = Solid::union_all(&adds)?;
+            b = Solid::difference_all(&cuts)?;
+        }
+        let parts = [(mesh_of(&a), da), (mesh_of(&b), db)];
+        let mut ok = true;
+        for (k, (m, d)) in parts.iter().enumerate() {
+            if let Some(p) = check::inspect(m).problems() {
+                reasons.push(format!("plane {i}: part {k} is not printable ({p})"));
+                ok = false;
+                break;
+            }
+            let rep = clearance_report(object, m);
+            if !rep.ok(opts.clearance_mm) {
+                reasons.push(format!("plane {i}: part {k} with snap-fits touches the object ({rep:?})"));
+                ok = false;
+                break;
+            }
+            let pb = TriangleBvh::new(m);
+            if !slides_out_with(&ob, object, &pb, m, &-d, escape_distance(object, m, &-d)) {
+                reasons.push(format!("plane {i}: part {k} with snap-fits cannot come off"));
+                ok = false;
+                break;
+            }
+        }
+        if ok {
+            return Ok(parts.into_iter().map(|(mesh, removal)| ShellPart { mesh, removal }).collect());
+        }
+    }
+    Err(SolidError::NoSplitPlane { tried: planes.len(), reasons: if reasons.is_empty() { "no planes given".into() } else { reasons.join("; ") } })
+}
+
+/// Median distance from the part's outer vertices (farther than half the median from the object)
+/// to the object minus the clearance band: a robust estimate of the wall thickness.
+fn wall_thickness(ob: &TriangleBvh, part: &Mesh) -> f64 {
+    let mut d: Vec<f64> = part.vertices.iter().filter_map(|p| ob.nearest(p, f64::INFINITY).map(|n| n.distance)).collect();
+    if d.is_empty() {
+        return 1.0;
+    }
+    d.sort_by(|a, b| a.total_cmp(b));
+    let max = d[(d.len() as f64 * 0.95) as usize];
+    let min = d[(d.len() as f64 * 0.05) as usize];
+    (max - min).max(0.5)
+}

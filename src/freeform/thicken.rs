@@ -105,6 +105,14 @@ pub enum SolidError {
         /// Directions tried.
         tried: usize,
     },
+    /// No split plane gave parts that each come off the object.
+    #[error("no split plane works ({tried} tried): {reasons}; give split planes through the object's widest section")]
+    NoSplitPlane {
+        /// Planes tried.
+        tried: usize,
+        /// Why each plane failed.
+        reasons: String,
+    },
 }
 
 /// A smooth function on the object surface: signed distance (mm) to the patch boundary,
@@ -363,13 +371,14 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
         // Where the grid could not resolve the object (features thinner than a cell), carve the
         // clearance out of the solid on finer grids.
         let min_gap = 0.75 * opts.clearance_mm;
-        let mut fine = 0.25 * opts.resolution_mm;
-        for _ in 0..3 {
+        let mut fine = 0.5 * opts.resolution_mm;
+        for _ in 0..5 {
             let bad = keepout::violations(&bvh, &solid.to_mesh(), min_gap);
             if bad.is_empty() {
                 break;
             }
-            solid = keepout::carve(&solid, &bvh, &bad, opts.clearance_mm + 0.1 * fine, fine)?;
+            solid = keepout::carve(&solid, &bvh, &bad, opts.clearance_mm + 0.1 * fine, fine, 0.5 * opts.resolution_mm)?;
+            fine = fine.max(0.1 * opts.resolution_mm);
             fine *= 0.5;
         }
         let mut parts: Vec<Solid> = solid.decompose();

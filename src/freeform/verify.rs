@@ -43,7 +43,7 @@ impl ClearanceReport {
 /// body and the smallest vertex-to-surface gap.
 pub fn clearance_report(object: &Mesh, solid: &Mesh) -> ClearanceReport {
     let ob = TriangleBvh::with_robust_signs(object);
-    let sb = TriangleBvh::new(solid);
+    let sb = TriangleBvh::with_robust_signs(solid);
     clearance_report_with(&ob, object, &sb, solid)
 }
 
