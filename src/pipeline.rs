@@ -115,7 +115,9 @@ pub struct ConnectOutcome {
 #[derive(Clone, Debug)]
 enum SideOption {
     Mechanical { design: HolderDesign, pose: Matrix4<f64> },
-    Shell { shell: Box<ShellCandidate>, solid: Mesh },
+    /// A free-form shell: `solid` takes the rod; `extra_parts` are the other parts of a split
+    /// shell (printed separately, snapped on), each with the direction it comes off.
+    Shell { shell: Box<ShellCandidate>, solid: Mesh, extra_parts: Vec<freeform::split::ShellPart> },
     Printed { mesh: Mesh },
 }
 
@@ -123,7 +125,7 @@ impl SideOption {
     fn volume(&self) -> f64 {
         match self {
             SideOption::Mechanical { design, .. } => design.volume_mm3,
-            SideOption::Shell { solid, .. } => solid.volume(),
+            SideOption::Shell { solid, extra_parts, .. } => solid.volume() + extra_parts.iter().map(|p| p.mesh.volume()).sum::<f64>(),
             SideOption::Printed { mesh } => mesh.volume(),
         }
     }
@@ -314,7 +316,7 @@ fn freeform_options(job: &Job, scene: &Scene, o: &PlacedObject) -> FreeFormOptio
 }
 
 /// Grows and thickens the free-form shells of `o`.
-fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, warnings: &mut Vec<String>) -> Result<Vec<SideOption>, PipelineError> {
+fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, toward: &Point3<f64>, warnings: &mut Vec<String>) -> Result<Vec<SideOption>, PipelineError> {
     let mesh = o.mesh.as_ref().expect("free-form objects have meshes");
     let opts = freeform_options(job, scene, o);
     let shells = freeform::design_shells(mesh, &opts)
@@ -329,23 +331,65 @@ fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, warnings: &mut Vec<
         .par_iter()
         .map(|s| freeform::thicken::solidify(&s.target_mesh, &s.triangles, &sopts).map_err(|e| e.to_string()))
         .collect();
-    // Every solid is checked against the real object: no overlap (clearance kept) and the
-    // object slides out along each free direction. Failing candidates are dropped, with a note.
-    let free: Vec<Vector3<f64>> = opts.free_directions.clone();
-    let verdicts: Vec<Result<(), String>> = solids
+    // With nothing free the shell wraps the object and cannot be put on: split it (user planes,
+    // else symmetry / principal planes) into parts that each come off, joined by snap-fits.
+    let nothing_free = opts.free_directions.is_empty() && opts.free_motions.is_empty();
+    let s_mm = job.file.units.to_mm();
+    let planes: Vec<freeform::split::SplitPlane> = if o.section.split_planes.is_empty() {
+        freeform::split::default_split_planes(mesh)
+    } else {
+        o.section
+            .split_planes
+            .iter()
+            .map(|p| freeform::split::SplitPlane { point: Point3::from(Vector3::from(p.point) * s_mm), normal: Vector3::from(p.normal) })
+            .collect()
+    };
+    let split_opts = freeform::split::SplitOptions { clearance_mm: o.section.clearance_mm, ..Default::default() };
+    let parts: Vec<Result<Vec<freeform::split::ShellPart>, String>> = solids
         .par_iter()
         .map(|solid| {
-            let Ok(solid) = solid else { return Ok(()) };
-            verify_shell_solid(mesh, solid, &free, o.section.clearance_mm)
+            let solid = solid.as_ref().map_err(|e| e.clone())?;
+            if nothing_free {
+                freeform::split::split_solid(mesh, solid, &planes, &split_opts).map_err(|e| format!("cannot split it: {e}"))
+            } else {
+                Ok(vec![freeform::split::ShellPart { mesh: solid.clone(), removal: Vector3::zeros() }])
+            }
+        })
+        .collect();
+    // Every part is checked against the real object: no overlap (clearance kept) and the
+    // object slides out along each free direction (a split part: comes off along its removal
+    // direction). Failing candidates are dropped, with a note.
+    let free: Vec<Vector3<f64>> = opts.free_directions.clone();
+    let verdicts: Vec<Result<(), String>> = parts
+        .par_iter()
+        .map(|ps| {
+            let ps = ps.as_ref().map_err(|e| e.clone())?;
+            for p in ps {
+                let dirs: Vec<Vector3<f64>> = if nothing_free { vec![-p.removal] } else { free.clone() };
+                verify_shell_solid(mesh, &p.mesh, &dirs, o.section.clearance_mm)?;
+            }
+            Ok(())
         })
         .collect();
     let mut out = Vec::new();
     let mut first_failure = None;
-    for (i, ((shell, solid), verdict)) in shells.into_iter().zip(solids).zip(verdicts).enumerate() {
-        let solid = solid.map_err(|detail| PipelineError::Solid { job: job.display_name(), object: o.name.clone(), detail })?;
-        match verdict {
-            Ok(()) => out.push(SideOption::Shell { shell: Box::new(shell), solid }),
-            Err(why) => {
+    for (i, ((shell, ps), verdict)) in shells.into_iter().zip(parts).zip(verdicts).enumerate() {
+        match (ps, verdict) {
+            (Ok(mut ps), Ok(())) => {
+                // The part nearest the other side takes the rod.
+                let near = ps
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| {
+                        let d = |m: &Mesh| (m.volume_centroid() - toward).norm();
+                        d(&a.1.mesh).total_cmp(&d(&b.1.mesh))
+                    })
+                    .map(|(k, _)| k)
+                    .unwrap_or(0);
+                let main = ps.remove(near);
+                out.push(SideOption::Shell { shell: Box::new(shell), solid: main.mesh, extra_parts: ps });
+            }
+            (Err(why), _) | (Ok(_), Err(why)) => {
                 warnings.push(format!("object '{}': shell candidate {} dropped: {why}", o.name, i + 1));
                 first_failure.get_or_insert(why);
             }
@@ -392,7 +436,7 @@ fn side_options(
         return Ok(vec![SideOption::Printed { mesh: o.mesh.clone().expect("printed objects have meshes") }]);
     }
     if o.is_free_form() {
-        return shell_options(job, scene, o, warnings);
+        return shell_options(job, scene, o, toward, warnings);
     }
     mechanical_options(job, scene, o, toward, warnings)
 }
@@ -706,7 +750,22 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                     asides.push(AssemblySide::Mechanical { design: design.clone(), pose: *pose, object: objects[i].name.clone() });
                     holder_entries.push(mechanical_entry(&objects[i].name, design));
                 }
-                SideOption::Shell { shell, solid } => {
+                SideOption::Shell { shell, solid, extra_parts } => {
+                    // Further parts of a split shell: printed separately and snapped on.
+                    let mut part_files = Vec::new();
+                    let mut removals = Vec::new();
+                    for (k, part) in extra_parts.iter().enumerate() {
+                        for ext in ["stl", "3mf"] {
+                            let name = format!("shell_{who}_part{}.{ext}", k + 2);
+                            io::save(&part.mesh, &dir.join(&name), true)
+                                .map_err(|e| PipelineError::Output { path: dir.join(&name), detail: e.to_string() })?;
+                            part_files.push(json!(format!("{id}/{name}")));
+                        }
+                        removals.push(json!([part.removal.x, part.removal.y, part.removal.z]));
+                    }
+                    if !part_files.is_empty() {
+                        files.insert(format!("shell_parts_{who}"), json!(part_files));
+                    }
                     let module = format!("shell_{who}");
                     let file = format!("{module}.scad");
                     let text = assembly::solid_scad(&module, solid, &format!("Free-form shell holding '{}'", objects[i].name));
@@ -727,7 +786,9 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                         "free_motions": shell.free_motions,
                         "seed_triangle": shell.seed_triangle,
                         "weights": shell.weights,
-                        "parts": 1,
+                        "parts": 1 + extra_parts.len(),
+                        "part_files": part_files,
+                        "part_removal_directions": removals,
                         "volume_mm3": solid.volume(),
                         "thickness_mm": objects[i].section.shell_thickness_mm,
                         "clearance_mm": objects[i].section.clearance_mm,
