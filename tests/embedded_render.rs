@@ -413,7 +413,9 @@ fn a_slow_openscad_render_is_killed_at_the_timeout() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let scad = write(dir.path(), "slow.scad", "minkowski() { sphere(10, $fn=60); cube(10, center=true); rotate([10,20,30]) cylinder(h=5, r=3, $fn=60); }\n");
+    // 10^10 iterations of a list comprehension that keeps nothing: hours of CPU in constant
+    // memory, so the render cannot finish before the limit however fast the machine is.
+    let scad = write(dir.path(), "slow.scad", "n = len([for (i = [0:99999], j = [0:99999]) if (i < 0) i]);\ncube(n + 1);\n");
     let t = Instant::now();
     let err = render_with_openscad(&scad, &dir.path().join("slow.stl"), &[], Duration::from_millis(700)).unwrap_err();
     assert!(matches!(err, OpenscadError::Timeout { .. }), "{err}");
@@ -433,4 +435,110 @@ fn echo_lines_come_back_in_order_and_warnings_are_reported() {
     assert_eq!(out.echo[1], "v = [undef, 2]");
     assert!(out.diagnostics.iter().any(|l| l.contains("WARNING")), "{:?}", out.diagnostics);
     assert!(matches!(echo_lines(&scad, &[]), Err(OpenscadError::Failed { .. })));
+}
+
+// ---------------------------------------------------------------- the holder library
+
+use autoconnect::holders::table::{self, HolderSpec};
+use autoconnect::holders::HolderKind;
+use autoconnect::render::{render_file, Engine};
+
+/// Facets used by every library conformance case (the same `fn`/`$fn` for both engines).
+const LIBRARY_FN: u32 = 32;
+
+/// The fit values and parameters of `spec`, each chosen by `pick(min, max, default)`; a fit
+/// argument's "default" is the middle of its range, at most 17 mm above its minimum.
+fn holder_values(spec: &HolderSpec, pick: impl Fn(f64, f64, f64) -> f64) -> Vec<(String, f64)> {
+    let fit = spec.fit.iter().map(|f| (f.name.clone(), pick(f.min, f.max, (0.5 * (f.min + f.max)).min(f.min + 17.0))));
+    let params = spec.params.iter().map(|p| (p.name.clone(), pick(p.min, p.max, p.default)));
+    fit.chain(params).collect()
+}
+
+/// A .scad file calling `module <kind>(...)` from the repository's library by absolute path.
+fn holder_source(kind: HolderKind, values: &[(String, f64)]) -> String {
+    let lib = common::repo().join("scad/holders").join(format!("{}.scad", kind.name()));
+    let source = std::fs::read_to_string(&lib).expect("library file");
+    let takes_fn = source.contains(&format!("module {}(", kind.name())) && {
+        let head = &source[source.find(&format!("module {}(", kind.name())).unwrap_or(0)..];
+        head[..head.find(')').unwrap_or(0)].contains("fn =")
+    };
+    let mut args: Vec<String> = values.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+    if takes_fn {
+        args.push(format!("fn = {LIBRARY_FN}"));
+    }
+    format!("$fn = {LIBRARY_FN};\nuse <{}>\n{}({});\n", lib.display(), kind.name(), args.join(", "))
+}
+
+/// Renders `source` (written as `dir/name.scad`) with both engines and compares them.
+fn compare_source(dir: &Path, name: &str, source: &str, defines: &[(String, String)]) -> Result<String, String> {
+    let scad = dir.join(format!("{name}.scad"));
+    std::fs::write(&scad, source).map_err(|e| e.to_string())?;
+    let reference = render_with_openscad(&scad, &dir.join(format!("{name}.stl")), defines, Duration::from_secs(300))
+        .map_err(|e| format!("{name}: openscad: {e}"))?;
+    let ours = render_file(&scad, defines, Engine::Embedded).map_err(|e| format!("{name}: embedded: {e}"))?;
+    let (v_ref, v_ours) = (reference.volume(), ours.volume());
+    let dv = (v_ours - v_ref).abs() / v_ref;
+    let db = ours.bbox().max_corner_distance(&reference.bbox());
+    let line = format!("{name}: volume {v_ours:.3} vs openscad {v_ref:.3} ({:+.4}%), bbox off by {db:.4} mm", 100.0 * (v_ours - v_ref) / v_ref);
+    if dv > 0.005 || db > 0.05 {
+        return Err(format!("{line}\n  scad: {source}"));
+    }
+    Ok(line)
+}
+
+/// Every holder module at its defaults and with every fit value and parameter at its lower
+/// and at its upper bound, plus the rod: the embedded engine agrees with OpenSCAD 2021.01.
+#[test]
+fn every_holder_at_defaults_and_bounds_and_the_rod_match_openscad() {
+    if !common::openscad_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut cases: Vec<(String, String)> = Vec::new();
+    for kind in HolderKind::ALL {
+        let spec = table::spec(kind);
+        let picks: [(&str, fn(f64, f64, f64) -> f64); 3] =
+            [("default", |_, _, d| d), ("min", |lo, _, _| lo), ("max", |_, hi, _| hi)];
+        for (tag, pick) in picks {
+            cases.push((format!("{}_{tag}", kind.name()), holder_source(kind, &holder_values(spec, pick))));
+        }
+    }
+    let rod = common::repo().join("scad/rod.scad");
+    cases.push(("rod_default".into(), format!("use <{}>\nrod(fn = {LIBRARY_FN});\n", rod.display())));
+    cases.push(("rod_oblique".into(), format!("use <{}>\nrod([1, 2, 3], [21, -8, 33], 4, {LIBRARY_FN});\n", rod.display())));
+    let t = Instant::now();
+    let results: Vec<Result<String, String>> = cases.par_iter().map(|(n, src)| compare_source(dir.path(), n, src, &[])).collect();
+    let failures: Vec<String> = results.iter().filter_map(|r| r.as_ref().err().cloned()).collect();
+    for line in results.iter().filter_map(|r| r.as_ref().ok()) {
+        eprintln!("{line}");
+    }
+    eprintln!("{} library cases in {:.1} s", cases.len(), t.elapsed().as_secs_f64());
+    assert!(failures.is_empty(), "{} case(s) disagree with OpenSCAD:\n{}", failures.len(), failures.join("\n"));
+}
+
+/// A hand-edited assembly: Customizer parameters at the top, changed with `-D`, re-render
+/// the same way in both engines, and differently from the file's own values.
+#[test]
+fn a_customizer_parameter_changed_with_dash_d_rerenders_like_openscad() {
+    let lib = common::repo().join("scad");
+    let source = format!(
+        "/* [Holder] */\npipe_d = 25; // [8:120]\nwall_t = 3; // [1.6:0.1:8]\n/* [Rod] */\nrod_r = 4;\n\
+         use <{h}>\nuse <{r}>\nsnap_pipe_clamp(pipe_d = pipe_d, wall_t = wall_t, fn = {LIBRARY_FN});\n\
+         rod([0, 0, 0], [0, pipe_d / 2 + wall_t + 30, 0], rod_r, {LIBRARY_FN});\n",
+        h = lib.join("holders/snap_pipe_clamp.scad").display(),
+        r = lib.join("rod.scad").display(),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let scad = write(dir.path(), "assembly.scad", &source);
+    let defines = [("pipe_d".to_string(), "40".to_string()), ("wall_t".to_string(), "4.5".to_string())];
+    let plain = render_file(&scad, &[], Engine::Embedded).unwrap();
+    let edited = render_file(&scad, &defines, Engine::Embedded).unwrap();
+    // The ring grows with the pipe and the wall: the part is wider and heavier.
+    assert!(edited.bbox().max.y > plain.bbox().max.y + 7.0, "{:?} vs {:?}", edited.bbox(), plain.bbox());
+    assert!(edited.volume() > 1.3 * plain.volume(), "{} vs {}", edited.volume(), plain.volume());
+    if !common::openscad_available() {
+        return;
+    }
+    let line = compare_source(dir.path(), "assembly_d", &source, &defines).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("{line}");
 }

@@ -1,7 +1,7 @@
 //! The OpenSCAD binary as a rendering engine: runs it, parses its stderr, validates the mesh.
 //!
-//! OpenSCAD 2021.01 exits 0 after many geometry errors, so any stderr line containing `ERROR`
-//! or `WARNING` counts as a failure and is quoted in the error. A run that exceeds its time
+//! OpenSCAD 2021.01 exits 0 after many geometry errors, so any stderr line containing `ERROR`,
+//! `WARNING` or `DEPRECATED` counts as a failure and is quoted in the error. A run that exceeds its time
 //! limit is killed.
 
 use crate::mesh::check::inspect;
@@ -131,11 +131,12 @@ fn run(scad: &Path, out: &Path, defines: &[(String, String)], timeout: Duration)
     Ok(RunOutput { code: status.code(), stderr })
 }
 
-/// The stderr lines that make a run a failure (ERROR or WARNING anywhere in the line).
+/// The stderr lines that make a run a failure (ERROR, WARNING or DEPRECATED anywhere in the
+/// line; the embedded engine fails on the same three).
 pub fn diagnostic_lines(stderr: &str) -> Vec<String> {
     stderr
         .lines()
-        .filter(|l| l.contains("ERROR") || l.contains("WARNING"))
+        .filter(|l| l.contains("ERROR") || l.contains("WARNING") || l.contains("DEPRECATED"))
         .map(|l| l.trim_end().to_string())
         .collect()
 }
@@ -211,7 +212,7 @@ pub fn echo_output(scad: &Path, defines: &[(String, String)]) -> Result<EchoOutp
     if r.code != Some(0) {
         check_run(scad, &r, &text)?;
     }
-    let echo = text.lines().filter_map(|l| l.strip_prefix("ECHO: ").map(|s| s.to_string())).collect();
+    let echo = echo_records(&text);
     let mut diagnostics = diagnostic_lines(&text);
     for l in diagnostic_lines(&r.stderr) {
         if !diagnostics.contains(&l) {
@@ -219,6 +220,25 @@ pub fn echo_output(scad: &Path, defines: &[(String, String)]) -> Result<EchoOutp
         }
     }
     Ok(EchoOutput { echo, diagnostics })
+}
+
+/// The `ECHO:` records of an `.echo` file without the prefix; a string with a newline spans
+/// several lines of the file, which are joined back (with `\n`) into one record.
+fn echo_records(text: &str) -> Vec<String> {
+    let mut echo: Vec<String> = Vec::new();
+    let mut open = false;
+    for l in text.lines() {
+        if let Some(rest) = l.strip_prefix("ECHO: ") {
+            echo.push(rest.to_string());
+            open = true;
+        } else if l.starts_with("WARNING") || l.starts_with("ERROR") || l.starts_with("DEPRECATED") || l.starts_with("TRACE") {
+            open = false;
+        } else if let (true, Some(last)) = (open, echo.last_mut()) {
+            last.push('\n');
+            last.push_str(l);
+        }
+    }
+    echo
 }
 
 /// The `ECHO:` lines (without the prefix) of evaluating `scad`; any ERROR or WARNING makes it
@@ -239,6 +259,12 @@ mod tests {
     fn warning_and_error_lines_are_picked_out_of_stderr() {
         let s = "Geometries in cache: 1\nWARNING: Ignoring unknown variable 'y'\nECHO: 3\nERROR: Parser error\n";
         assert_eq!(diagnostic_lines(s), vec!["WARNING: Ignoring unknown variable 'y'", "ERROR: Parser error"]);
+    }
+
+    #[test]
+    fn echo_records_rejoin_strings_with_newlines() {
+        let text = "ECHO: 1\nECHO: \"a\nb\"\nWARNING: x\nECHO: 2\n";
+        assert_eq!(echo_records(text), vec!["1", "\"a\nb\"", "2"]);
     }
 
     #[test]

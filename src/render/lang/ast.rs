@@ -204,3 +204,178 @@ pub enum StmtKind {
     /// `include <path>`.
     Include(String),
 }
+
+impl BinOp {
+    /// The operator as written in source.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+            BinOp::Mod => "%",
+            BinOp::Pow => "^",
+            BinOp::Lt => "<",
+            BinOp::Le => "<=",
+            BinOp::Gt => ">",
+            BinOp::Ge => ">=",
+            BinOp::Eq => "==",
+            BinOp::Ne => "!=",
+            BinOp::And => "&&",
+            BinOp::Or => "||",
+        }
+    }
+}
+
+/// Writes `args` as OpenSCAD dumps call arguments (`1, q = "s"`).
+fn write_args(f: &mut std::fmt::Formatter<'_>, args: &[Arg]) -> std::fmt::Result {
+    for (i, a) in args.iter().enumerate() {
+        if i > 0 {
+            f.write_str(", ")?;
+        }
+        match &a.name {
+            Some(n) => write!(f, "{n} = {}", a.expr)?,
+            None => write!(f, "{}", a.expr)?,
+        }
+    }
+    Ok(())
+}
+
+/// Writes parameters with their defaults (`x, y = 3`).
+pub fn write_params(f: &mut std::fmt::Formatter<'_>, params: &[Param]) -> std::fmt::Result {
+    for (i, p) in params.iter().enumerate() {
+        if i > 0 {
+            f.write_str(", ")?;
+        }
+        f.write_str(&p.name)?;
+        if let Some(d) = &p.default {
+            write!(f, " = {d}")?;
+        }
+    }
+    Ok(())
+}
+
+/// An expression printed as OpenSCAD 2021.01 prints it back (in `echo` of function values
+/// and in assertion messages): every binary and ternary operation parenthesised, numbers in
+/// `echo` format, strings quoted and escaped.
+impl std::fmt::Display for Expr {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.kind {
+            ExprKind::Const(Value::String(s)) => {
+                f.write_str("\"")?;
+                for c in s.chars() {
+                    match c {
+                        '"' => f.write_str("\\\"")?,
+                        '\\' => f.write_str("\\\\")?,
+                        '\t' => f.write_str("\\t")?,
+                        '\n' => f.write_str("\\n")?,
+                        '\r' => f.write_str("\\r")?,
+                        c => write!(f, "{c}")?,
+                    }
+                }
+                f.write_str("\"")
+            }
+            ExprKind::Const(v) => f.write_str(&v.to_echo_string()),
+            ExprKind::Var(n) => f.write_str(n),
+            ExprKind::Range(a, s, b) => match s {
+                Some(s) => write!(f, "[{a} : {s} : {b}]"),
+                None => write!(f, "[{a} : {b}]"),
+            },
+            ExprKind::Vector(items) => {
+                f.write_str("[")?;
+                for (i, e) in items.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{e}")?;
+                }
+                f.write_str("]")
+            }
+            ExprKind::Unary(op, x) => {
+                let s = match op {
+                    UnOp::Neg => "-",
+                    UnOp::Plus => "+",
+                    UnOp::Not => "!",
+                };
+                write!(f, "{s}{x}")
+            }
+            ExprKind::Binary(op, a, b) => write!(f, "({a} {} {b})", op.symbol()),
+            ExprKind::Ternary(c, a, b) => write!(f, "({c} ? {a} : {b})"),
+            ExprKind::Call(callee, args) => {
+                write!(f, "{callee}(")?;
+                write_args(f, args)?;
+                f.write_str(")")
+            }
+            ExprKind::Index(v, i) => write!(f, "{v}[{i}]"),
+            ExprKind::Member(v, m) => write!(f, "{v}.{m}"),
+            ExprKind::Let(args, body) => {
+                f.write_str("let(")?;
+                write_args(f, args)?;
+                write!(f, ") {body}")
+            }
+            ExprKind::FunctionLiteral(def) => {
+                f.write_str("function(")?;
+                write_params(f, &def.params)?;
+                write!(f, ") {}", def.body)
+            }
+            ExprKind::Assert(args, body, _) => {
+                f.write_str("assert(")?;
+                write_args(f, args)?;
+                f.write_str(")")?;
+                match body {
+                    Some(b) => write!(f, " {b}"),
+                    None => Ok(()),
+                }
+            }
+            ExprKind::Echo(args, body) => {
+                f.write_str("echo(")?;
+                write_args(f, args)?;
+                f.write_str(")")?;
+                match body {
+                    Some(b) => write!(f, " {b}"),
+                    None => Ok(()),
+                }
+            }
+            ExprKind::LcFor(args, body) => {
+                f.write_str("for(")?;
+                write_args(f, args)?;
+                write!(f, ") ({body})")
+            }
+            ExprKind::LcForC(init, cond, update, body) => {
+                f.write_str("for(")?;
+                write_args(f, init)?;
+                write!(f, "; {cond}; ")?;
+                write_args(f, update)?;
+                write!(f, ") ({body})")
+            }
+            ExprKind::LcIf(c, a, b) => {
+                write!(f, "if({c}) ({a})")?;
+                match b {
+                    Some(b) => write!(f, " else ({b})"),
+                    None => Ok(()),
+                }
+            }
+            ExprKind::LcEach(x) => write!(f, "each ({x})"),
+        }
+    }
+}
+
+/// The condition of an `assert(condition, message)` call as OpenSCAD prints it.
+pub fn condition_text(args: &[Arg]) -> String {
+    args.iter()
+        .find(|a| a.name.as_deref() == Some("condition"))
+        .or_else(|| args.iter().find(|a| a.name.is_none()))
+        .map(|a| a.expr.to_string())
+        .unwrap_or_default()
+}
+
+/// A function value as `echo` prints it: `function(x, y = 3) (x + y)`.
+pub fn function_text(def: &FunctionDef) -> String {
+    struct Params<'a>(&'a [Param]);
+    impl std::fmt::Display for Params<'_> {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write_params(f, self.0)
+        }
+    }
+    format!("function({}) {}", Params(&def.params), def.body)
+}

@@ -105,15 +105,20 @@ fn num_list(v: &Value) -> Option<Vec<f64>> {
 }
 
 fn search(needle: &Value, hay: &Value, max: usize, col: usize) -> Value {
-    let items: Vec<Value> = match hay {
-        Value::String(s) => s.chars().map(|c| Value::String(c.to_string())).collect(),
-        Value::Vector(v) => v.iter().map(|e| if let Value::Vector(_) = e { e.index(&Value::Number(col as f64)) } else { e.clone() }).collect(),
+    // (whole element, its `index_col_num` column)
+    let items: Vec<(Value, Value)> = match hay {
+        Value::String(s) => s.chars().map(|c| Value::String(c.to_string())).map(|c| (c.clone(), c)).collect(),
+        Value::Vector(v) => v
+            .iter()
+            .map(|e| (e.clone(), if let Value::Vector(_) = e { e.index(&Value::Number(col as f64)) } else { e.clone() }))
+            .collect(),
         _ => return Value::Undef,
     };
+    // A vector key matches a whole element (OpenSCAD's rule), anything else the column.
     let find = |key: &Value| -> Vec<Value> {
         let mut hits = Vec::new();
-        for (i, it) in items.iter().enumerate() {
-            if it == key {
+        for (i, (whole, it)) in items.iter().enumerate() {
+            if it == key || (matches!(key, Value::Vector(_)) && whole == key) {
                 hits.push(Value::Number(i as f64));
                 if max > 0 && hits.len() == max {
                     break;

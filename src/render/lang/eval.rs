@@ -335,11 +335,11 @@ impl Evaluator {
                 (group(self.scoped_group(branch, env, None)?), *modifier)
             }
             StmtKind::Block(b) => (group(self.scoped_group(b, env, None)?), Modifier::None),
-            StmtKind::Instantiate { name, args, children, modifier, first_arg_text } => {
+            StmtKind::Instantiate { name, args, children, modifier, .. } => {
                 if matches!(modifier, Modifier::Disable | Modifier::Background) {
                     return Ok(Csg::Empty);
                 }
-                (self.call_module(name, args, children, env, &s.loc, first_arg_text)?, *modifier)
+                (self.call_module(name, args, children, env, &s.loc)?, *modifier)
             }
             _ => return Ok(Csg::Empty),
         };
@@ -364,7 +364,6 @@ impl Evaluator {
         children: &Arc<Vec<Stmt>>,
         env: &Env,
         loc: &Loc,
-        first_arg_text: &str,
     ) -> Result<Csg, ScadError> {
         match name {
             "for" | "intersection_for" => {
@@ -392,7 +391,7 @@ impl Evaluator {
             }
             "assert" => {
                 let a = self.eval_args(args, env)?;
-                self.check_assert(&a, first_arg_text, loc)?;
+                self.check_assert(&a, args, loc)?;
                 return Ok(group(self.scoped_group(children, env, None)?));
             }
             "children" => {
@@ -497,13 +496,14 @@ impl Evaluator {
         self.echoes.push(format!("ECHO: {}", parts.join(", ")));
     }
 
-    fn check_assert(&mut self, a: &Args, text: &str, loc: &Loc) -> Result<(), ScadError> {
+    /// Fails when the condition is false, quoting it as OpenSCAD prints it (`'(w > 2)'`).
+    fn check_assert(&mut self, a: &Args, exprs: &[Arg], loc: &Loc) -> Result<(), ScadError> {
         let cond = a.get("condition", Some(0)).cloned().unwrap_or(Value::Undef);
         if cond.truthy() {
             return Ok(());
         }
         let message = a.get("message", Some(1)).map(|m| m.to_echo_string());
-        Err(ScadError::Assertion { condition: text.to_string(), message, loc: loc.clone() })
+        Err(ScadError::Assertion { condition: condition_text(exprs), message, loc: loc.clone() })
     }
 
     fn children(&mut self, a: &Args, env: &Env, loc: &Loc) -> Result<Csg, ScadError> {
@@ -562,17 +562,28 @@ impl Evaluator {
                 self.warn(format!("variable {n} not specified as parameter of {what}"), loc);
             }
         }
+        // As in OpenSCAD 2021.01, every default is evaluated (even when the argument is
+        // given), first, in the definition's scope with the caller's `$` variables: defaults
+        // see neither the other parameters nor the call's own `$` arguments
+        // (`function f(a, b = a)` gives b = undef).
+        let mut defaults = Vec::with_capacity(params.len());
+        if params.iter().any(|p| p.default.is_some()) {
+            let default_env = Arc::new(Frame::new(frame.parent.clone(), frame.dynamic.clone()));
+            for p in params {
+                defaults.push(match &p.default {
+                    Some(e) => self.eval(e, &default_env)?,
+                    None => Value::Undef,
+                });
+            }
+        }
         let mut positional = positional.into_iter();
-        for p in params {
+        for (i, p) in params.iter().enumerate() {
             let given = named.iter().rev().find(|(n, _)| *n == p.name).map(|(_, v)| v.clone());
             let pos = positional.next();
             let v = match (given, pos) {
                 (Some(v), _) => v,
                 (None, Some(v)) => v,
-                (None, None) => match &p.default {
-                    Some(e) => self.eval(e, frame)?,
-                    None => Value::Undef,
-                },
+                (None, None) => defaults.get(i).cloned().unwrap_or_default(),
             };
             frame.set(&p.name, v);
         }
@@ -632,6 +643,10 @@ impl Evaluator {
                                 &e.loc,
                             );
                             std::mem::swap(&mut start, &mut end);
+                        } else if s.is_some() && step < 0.0 && start < end {
+                            self.warn("begin is smaller than the end, but step is negative", &e.loc);
+                        } else if s.is_some() && step > 0.0 && start > end {
+                            self.warn("begin is greater than the end, but step is positive", &e.loc);
                         }
                         Value::Range { start, step, end }
                     }
@@ -659,11 +674,21 @@ impl Evaluator {
             ExprKind::Binary(BinOp::And, a, b) => Value::Bool(self.eval(a, env)?.truthy() && self.eval(b, env)?.truthy()),
             ExprKind::Binary(BinOp::Or, a, b) => Value::Bool(self.eval(a, env)?.truthy() || self.eval(b, env)?.truthy()),
             ExprKind::Binary(op, a, b) => {
-                let x = self.eval(a, env)?;
+                // OpenSCAD 2021.01 (built with GCC) evaluates the right operand first; the
+                // order shows in warnings and in echo() side effects.
                 let y = self.eval(b, env)?;
+                let x = self.eval(a, env)?;
                 let v = binary(*op, &x, &y);
                 if matches!(v, Value::Undef) {
-                    self.warn(format!("undefined operation ({} {} {})", x.type_name(), op_symbol(*op), y.type_name()), &e.loc);
+                    let message = match (op, &x, &y) {
+                        (BinOp::Mul, Value::Vector(l), Value::Vector(r))
+                            if l.len() != r.len() && [l, r].iter().all(|v| v.first().is_some_and(|e| matches!(e, Value::Number(_)))) =>
+                        {
+                            format!("vector*vector requires matching lengths ({} != {})", l.len(), r.len())
+                        }
+                        _ => format!("undefined operation ({} {} {})", x.type_name(), op_symbol(*op), y.type_name()),
+                    };
+                    self.warn(message, &e.loc);
                 }
                 v
             }
@@ -694,9 +719,9 @@ impl Evaluator {
                 self.eval(body, &f)?
             }
             ExprKind::FunctionLiteral(def) => Value::Function(Arc::new(Closure { def: def.clone(), env: env.clone() })),
-            ExprKind::Assert(args, body, text) => {
+            ExprKind::Assert(args, body, _) => {
                 let a = self.eval_args(args, env)?;
-                self.check_assert(&a, text, &e.loc)?;
+                self.check_assert(&a, args, &e.loc)?;
                 match body {
                     Some(b) => self.eval(b, env)?,
                     None => Value::Undef,
@@ -727,19 +752,18 @@ impl Evaluator {
                 let mut n = 0usize;
                 while self.eval(cond, &frame)?.truthy() {
                     self.eval_lc(body, &frame, out)?;
+                    // The updates run in order, each seeing the ones before it
+                    // (`i = i + 1, s = s + i` adds the new i), like let().
                     let next = Arc::new(Frame::new(Some(env.clone()), None));
-                    for a in update {
-                        let v = self.eval(&a.expr, &frame)?;
-                        if let Some(n) = &a.name {
-                            next.set(n, v);
-                        }
-                    }
-                    // Variables not updated keep their values.
                     for a in init {
                         if let Some(n) = &a.name {
-                            if next.get_local(n).is_none() {
-                                next.set(n, frame.get_local(n).unwrap_or_default());
-                            }
+                            next.set(n, frame.get_local(n).unwrap_or_default());
+                        }
+                    }
+                    for a in update {
+                        let v = self.eval(&a.expr, &next)?;
+                        if let Some(n) = &a.name {
+                            next.set(n, v);
                         }
                     }
                     frame = next;

@@ -129,8 +129,10 @@ impl<'a> Parser<'a> {
                 self.i += 1;
             }
             Tok::Sym("{") => {
+                // A bare block opens no scope in OpenSCAD: its statements belong to the
+                // enclosing list (`x = 1; { x = 2; }` reassigns x).
                 let body = self.block()?;
-                out.push(Stmt { kind: StmtKind::Block(Arc::new(body)), loc });
+                out.extend(body);
             }
             Tok::Use(p) => {
                 self.i += 1;

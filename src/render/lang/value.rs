@@ -227,7 +227,7 @@ impl Value {
             Value::Range { start, step, end } => {
                 out.push_str(&format!("[{} : {} : {}]", format_number(*start), format_number(*step), format_number(*end)))
             }
-            Value::Function(c) => out.push_str(&c.def.text),
+            Value::Function(c) => out.push_str(&super::ast::function_text(&c.def)),
         }
     }
 
