@@ -542,3 +542,64 @@ fn a_customizer_parameter_changed_with_dash_d_rerenders_like_openscad() {
     let line = compare_source(dir.path(), "assembly_d", &source, &defines).unwrap_or_else(|e| panic!("{e}"));
     eprintln!("{line}");
 }
+
+// ---------------------------------------------------------------- built-in modules via .scad
+
+/// Built-in modules written as users write them (positional and named arguments, `d =`,
+/// 3x4 matrices, `auto` resize, `angle`, `intersection_for`, modules passing `children()`,
+/// `import()` of STL, OFF and 3MF), rendered by both engines from the same file.
+#[test]
+fn built_in_modules_called_from_scad_match_openscad() {
+    if !common::openscad_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // Files to import, written by OpenSCAD itself.
+    let part = write(dir.path(), "part.scad", "difference() { cube(10); translate([5, 5, -1]) cylinder(r = 2, h = 12, $fn = 12); }\n");
+    for ext in ["stl", "off", "3mf"] {
+        render_with_openscad(&part, &dir.path().join(format!("part.{ext}")), &[], Duration::from_secs(120)).unwrap();
+    }
+    let cases: &[(&str, &str)] = &[
+        ("rotate_xyz", "rotate([30, 45, 60]) cube([10, 5, 2]);"),
+        ("rotate_axis_angle", "rotate(a = 50, v = [1, 1, 0]) cylinder(h = 8, r = 2, $fn = 10);"),
+        ("rotate_scalar_2d", "linear_extrude(1) rotate(33) square([4, 2]);"),
+        ("mirror_scale", "mirror([1, 1, 0]) scale([2, 1, 0.5]) translate([3, 0, 0]) sphere(3, $fn = 10);"),
+        ("multmatrix_3x4_shear", "multmatrix([[1, 0.5, 0, 1], [0, 1, 0.2, 0], [0, 0, 1, 2]]) cube(4);"),
+        ("color_resize_auto", "color(\"red\") resize([6, 0, 3], auto = true) cylinder(h = 5, d = 4, $fn = 14);"),
+        (
+            "primitive_argument_forms",
+            "cube(2, center = true); translate([5, 0, 0]) sphere(d = 3, $fn = 9);\n\
+             translate([0, 5, 0]) cylinder(h = 3, d1 = 4, d2 = 1, center = true, $fn = 11);\n\
+             translate([-6, 0, 0]) cylinder(3, 2, 1, $fn = 7); translate([0, -6, 0]) cylinder(h = 2, r = 5);",
+        ),
+        ("sphere_fa_fs", "sphere(r = 7, $fa = 15, $fs = 1);"),
+        (
+            "polygon_with_hole",
+            "linear_extrude(height = 2, center = true, convexity = 4)\n\
+             polygon(points = [[0, 0], [8, 0], [8, 8], [0, 8], [2, 2], [6, 2], [6, 6], [2, 6]], paths = [[0, 1, 2, 3], [4, 5, 6, 7]]);",
+        ),
+        ("extrude_positional_height", "linear_extrude(5, twist = 30, slices = 4, scale = 0.5) square(3, center = true);"),
+        ("rotate_extrude_angle", "rotate_extrude(angle = 270, $fn = 16) translate([4, 0]) circle(1, $fn = 8);"),
+        ("hull_of_a_for", "hull() for (i = [0 : 3]) rotate(i * 90) translate([5, 0, 0]) cylinder(h = 2, r = 1, $fn = 8);"),
+        ("intersection_for", "intersection_for(i = [0 : 2]) rotate([0, 0, i * 60]) cube([10, 4, 4], center = true);"),
+        ("module_with_children", "module shell(t) difference() { children(); scale(1 - t) children(); }\nshell(0.2) sphere(5, $fn = 12);"),
+        (
+            "two_d_booleans",
+            "linear_extrude(1) { difference() { square(10); translate([5, 5]) circle(3, $fn = 12); }\n\
+             translate([12, 0]) intersection() { square(4); circle(4, $fn = 10); } }",
+        ),
+        ("for_translate_rotate", "for (i = [0 : 4]) translate([i * 3, 0, 0]) rotate([0, 0, i * 15]) cube([2, 1, 1 + i]);"),
+        ("mirror_2d_profile", "linear_extrude(2) mirror([1, 0]) polygon([[0, 0], [4, 0], [1, 3]]);"),
+        ("render_group", "render(convexity = 2) group() { cube(3); translate([1, 1, 1]) cube(3); }"),
+        ("import_stl", "import(\"part.stl\");"),
+        ("import_off_moved", "translate([20, 0, 0]) rotate([0, 0, 10]) import(\"part.off\");"),
+        ("import_3mf_cut", "difference() { import(\"part.3mf\", convexity = 3); translate([0, 0, 8]) cube(20); }"),
+    ];
+    let results: Vec<Result<String, String>> =
+        cases.par_iter().map(|(n, src)| compare_source(dir.path(), n, &format!("{src}\n"), &[])).collect();
+    let failures: Vec<String> = results.iter().filter_map(|r| r.as_ref().err().cloned()).collect();
+    for line in results.iter().filter_map(|r| r.as_ref().ok()) {
+        eprintln!("{line}");
+    }
+    assert!(failures.is_empty(), "{} case(s) disagree with OpenSCAD:\n{}", failures.len(), failures.join("\n"));
+}

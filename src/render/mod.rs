@@ -1,6 +1,7 @@
 //! Rendering .scad files to meshes, by the embedded evaluator on manifold3d (default) or by the
 //! OpenSCAD binary. Both paths validate the result (watertight, oriented, volume > 0).
 
+pub mod bench;
 pub mod csg;
 pub mod geometry;
 pub mod lang;

@@ -52,13 +52,15 @@ struct Lexer<'a> {
     text: &'a str,
     pos: usize,
     line: u32,
-    line_start: usize,
+    /// Characters (not bytes) since the start of the line, kept up to date by `bump` so
+    /// positions cost O(1) even on a 500 kB single-line `polyhedron` literal.
+    col: u32,
     file: Arc<PathBuf>,
 }
 
 /// Splits `text` into tokens; the last one is [`Tok::Eof`].
 pub fn tokenize(text: &str, file: &Arc<PathBuf>) -> Result<Vec<Token>, ScadError> {
-    let mut lx = Lexer { src: text.as_bytes(), text, pos: 0, line: 1, line_start: 0, file: file.clone() };
+    let mut lx = Lexer { src: text.as_bytes(), text, pos: 0, line: 1, col: 0, file: file.clone() };
     let mut out = Vec::with_capacity(text.len() / 3 + 1);
     loop {
         lx.skip_space_and_comments()?;
@@ -85,7 +87,7 @@ impl<'a> Lexer<'a> {
     }
 
     fn col(&self) -> u32 {
-        (self.text[self.line_start..self.pos].chars().count() + 1) as u32
+        self.col + 1
     }
 
     fn loc(&self) -> Loc {
@@ -101,7 +103,10 @@ impl<'a> Lexer<'a> {
         self.pos += 1;
         if c == b'\n' {
             self.line += 1;
-            self.line_start = self.pos;
+            self.col = 0;
+        } else if c & 0xC0 != 0x80 {
+            // Not a UTF-8 continuation byte: a new character.
+            self.col += 1;
         }
         Some(c)
     }

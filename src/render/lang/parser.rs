@@ -444,6 +444,9 @@ impl<'a> Parser<'a> {
     fn postfix(&mut self) -> Result<Expr, ScadError> {
         let mut e = self.primary()?;
         loop {
+            if !matches!(self.peek(), Tok::Sym("(" | "[" | ".")) {
+                return Ok(e);
+            }
             let loc = self.loc();
             if self.eat_sym("(") {
                 let args = self.args_after_paren()?;
@@ -546,6 +549,21 @@ impl<'a> Parser<'a> {
     /// A vector element: an expression or a list-comprehension element.
     fn list_element(&mut self) -> Result<Expr, ScadError> {
         let loc = self.loc();
+        // Fast path for the elements of big literal lists (`polyhedron` points): a number or
+        // a negated number followed by `,` or `]` skips the ten precedence levels.
+        match (self.peek(), self.peek_at(1), self.peek_at(2)) {
+            (Tok::Num(n), Tok::Sym("," | "]"), _) => {
+                let n = *n;
+                self.i += 1;
+                return Ok(Expr { kind: ExprKind::Const(Value::Number(n)), loc });
+            }
+            (Tok::Sym("-"), Tok::Num(n), Tok::Sym("," | "]")) => {
+                let n = -*n;
+                self.i += 2;
+                return Ok(Expr { kind: ExprKind::Const(Value::Number(n)), loc });
+            }
+            _ => {}
+        }
         if self.is_word("for") {
             self.i += 1;
             self.expect_sym("(")?;
