@@ -570,7 +570,7 @@ fn built_in_modules_called_from_scad_match_openscad() {
             "primitive_argument_forms",
             "cube(2, center = true); translate([5, 0, 0]) sphere(d = 3, $fn = 9);\n\
              translate([0, 5, 0]) cylinder(h = 3, d1 = 4, d2 = 1, center = true, $fn = 11);\n\
-             translate([-6, 0, 0]) cylinder(3, 2, 1, $fn = 7); translate([0, -6, 0]) cylinder(h = 2, r = 5);",
+             translate([-6, 0, 0]) cylinder(3, 2, 1, $fn = 7); translate([0, -9, 0]) cylinder(h = 2, r = 5);",
         ),
         ("sphere_fa_fs", "sphere(r = 7, $fa = 15, $fs = 1);"),
         (
