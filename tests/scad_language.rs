@@ -142,6 +142,68 @@ echo(fd(4));
         warnings: &["Ignoring unknown variable 'a' (line 9)"],
     },
     Case {
+        name: "argument_binding",
+        files: &[("main.scad", r#"function f(a, b) = [a, b];
+echo(f(a = 1, 2));
+echo(f(2, a = 1));
+echo(f(1, 2, a = 5));
+echo(f(a = 1, a = 2));
+echo(f(1, 2, 3, 4));
+module m(a, b) echo(a = a, b = b);
+m(a = 3, 4);
+m(4, a = 3);
+m(1, 2, 3);
+m(c = 1);
+m(a = 1, a = 2);
+cube(1, true, 3);
+cube(1, c = 2);
+"#)],
+        defines: &[],
+        echo: &["[2, undef]", "[1, undef]", "[5, 2]", "[2, undef]", "[1, 2]", "a = 4, b = undef", "a = 3, b = undef", "a = 1, b = 2", "a = undef, b = undef", "a = 2, b = undef"],
+        warnings: &["argument a supplied more than once (line 3)", "argument a supplied more than once (line 4)", "argument a supplied more than once (line 5)", "Too many unnamed arguments supplied (line 6)", "argument a supplied more than once (line 9)", "Too many unnamed arguments supplied (line 10)", "variable c not specified as parameter (line 11)", "argument a supplied more than once (line 12)", "Too many unnamed arguments supplied (line 13)", "variable c not specified as parameter (line 14)"],
+    },
+    Case {
+        name: "builtin_arguments",
+        files: &[("main.scad", r#"sphere(1, 2);
+circle(1, 2);
+square(1, true, 3);
+translate([1, 0, 0], 2) cube(1);
+rotate(1, [0, 0, 1], 3) cube(1);
+scale(1, 2) cube(1);
+mirror([1, 0, 0], 2) cube(1);
+color("red", 1, 2) cube(1);
+cylinder(1, 2, 3, true, 5);
+resize([1, 1, 1], true, 3, 4) cube(1);
+polygon([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], 1, 2);
+union(1) cube(1);
+hull(1) cube(1);
+render(1, 2) cube(1);
+sphere(rr = 1);
+cylinder(h = 1, r = 1, rr = 2, $fn = 5);
+linear_extrude(height = 1, foo = 2) square(1);
+rotate_extrude(angle = 90, foo = 1) translate([2, 0]) square(1);
+color(c = "red", alpha = 1, beta = 2) cube(1);
+cube(size = 1, size = 2);
+cube(2, size = 3);
+echo(1, foo = 2);
+"#)],
+        defines: &[],
+        echo: &["1, foo = 2"],
+        warnings: &["Too many unnamed arguments supplied (line 1)", "Too many unnamed arguments supplied (line 2)", "Too many unnamed arguments supplied (line 3)", "Too many unnamed arguments supplied (line 4)", "Too many unnamed arguments supplied (line 5)", "Too many unnamed arguments supplied (line 6)", "Too many unnamed arguments supplied (line 7)", "Too many unnamed arguments supplied (line 8)", "Too many unnamed arguments supplied (line 9)", "Too many unnamed arguments supplied (line 10)", "Too many unnamed arguments supplied (line 11)", "Too many unnamed arguments supplied (line 13)", "Too many unnamed arguments supplied (line 14)", "variable rr not specified as parameter (line 15)", "variable rr not specified as parameter (line 16)", "variable foo not specified as parameter (line 17)", "variable foo not specified as parameter (line 18)", "variable beta not specified as parameter (line 19)", "argument size supplied more than once (line 20)", "argument size supplied more than once (line 21)"],
+    },
+    Case {
+        name: "builtin_misuse",
+        files: &[("main.scad", r#"echo(len(5), norm("a"), cross([1, 2], [3, 4]), ord(""), ord("ab"), abs([1]));
+echo(min(), max("a", "b"), sign(undef), floor("x"), sqrt(-1), pow(0, -1), ln(0), log(-1));
+echo(chr(0), chr(-1), chr(1114112), chr(65.5), chr("A"), str(chr(955)), len(chr(955)));
+echo(concat("a", "b"), lookup(5, [[10, 1], [0, 3], [5, 7]]), lookup(2, []), search(3, 3));
+echo(round(-0.5), round(0.5), atan2(0, -1), is_num(1/0), is_num(-1/0));
+"#)],
+        defines: &[],
+        echo: &["undef, undef, -2, undef, 97, undef", "undef, undef, undef, undef, nan, inf, -inf, nan", "\"\", \"\", \"\", \"A\", \"\", \"λ\", 1", "[\"a\", \"b\"], 7, undef, []", "-1, 1, 180, true, true"],
+        warnings: &["len() parameter could not be converted (line 1)", "abs() parameter could not be converted (line 1)", "min() number of parameters does not match (line 2)", "max() parameter could not be converted (line 2)", "sign() parameter could not be converted (line 2)", "floor() parameter could not be converted (line 2)"],
+    },
+    Case {
         name: "children",
         files: &[("main.scad", r#"module count() { echo(n = $children); children(); }
 module pick(i) { children(i); }
@@ -176,6 +238,21 @@ echo([if (true) 1, if (false) 2, 3]);
 "#)],
         defines: &[],
         echo: &["[1, 3, 5]", "[1, -2, 3, -4, 5]", "[[0, 0], [0, 1], [1, 0], [1, 1], [2, 0], [2, 1]]", "[0, 0, 1, 0, 1, 2]", "[1, 2, 3], [1, 2, 3, 4, 5, 9]", "[[1, 1], [2, 4], [3, 9]]", "[0, 1, 3, 6, 10]", "[2]", "[1, -1, 2, -2, 3, -3], [\"a\", \"a\", \"b\", \"b\"]", "[1, 3]"],
+        warnings: &[],
+    },
+    Case {
+        name: "comprehensions2",
+        files: &[("main.scad", r#"echo([for (i = undef) i], [for (i = 5) i], [for (i = []) i], [each []], [each "ab"], [each [0 : 2]]);
+echo([for (i = [0 : 2]) let(i = i * 10) i], [for (a = [1, 2], b = [a : 3]) [a, b]]);
+echo([for (i = [0 : 3]) if (i > 0) if (i < 3) i else -1]);
+echo([for (i = [0 : 3]) (i % 2 == 0) ? i : -i], [for (x = [[1, 2], [3, 4]]) for (y = x) y * 2]);
+echo([for (i = 0; i < 3; i = i + 1) for (j = [0 : i]) j], [for (s = "a", n = 0; n < 3; s = str(s, "b"), n = n + 1) s]);
+v = [for (i = [1 : 4]) [i, i * i]];
+echo(v, [for (p = v) p[1]], [for (p = v) if (p[0] % 2 == 0) p.y]);
+echo(len([for (i = [0 : 999]) i]), [for (i = [0 : 4]) each [i]][3]);
+"#)],
+        defines: &[],
+        echo: &["[], [5], [], [], [\"a\", \"b\"], [0, 1, 2]", "[0, 10, 20], [[1, 1], [1, 2], [1, 3], [2, 2], [2, 3]]", "[1, 2, -1]", "[0, -1, 2, -3], [2, 4, 6, 8]", "[0, 0, 1, 0, 1, 2], [\"a\", \"ab\", \"abb\"]", "[[1, 1], [2, 4], [3, 9], [4, 16]], [1, 4, 9, 16], [4, 16]", "1000, 3"],
         warnings: &[],
     },
     Case {
@@ -284,6 +361,50 @@ echo(sin(270), cos(180), sin(-90), cos(360), sin(45), cos(45), tan(0), acos(1));
         warnings: &[],
     },
     Case {
+        name: "namespaces",
+        files: &[("main.scad", r#"f = 3;
+function f() = 4;
+module f() echo(module_f = f);
+echo(f, f());
+f();
+function g(x) = x;
+echo(g(1, 2), g(x = 5, y = 6));
+module h(a) echo(a = a);
+h(b = 1);
+h(1, 2);
+function k(n) = n;
+echo(k(n = 1, n = 2));
+"#)],
+        defines: &[],
+        echo: &["3, 4", "module_f = 3", "1, 5", "a = undef", "a = 1", "2"],
+        warnings: &["Too many unnamed arguments supplied (line 7)", "variable y not specified as parameter (line 7)", "variable b not specified as parameter (line 9)", "Too many unnamed arguments supplied (line 10)", "argument n supplied more than once (line 12)"],
+    },
+    Case {
+        name: "nesting",
+        files: &[("main.scad", r#"module outer(n) {
+    function sq(x) = x * x * n;
+    module inner(k) echo(inner = sq(k), n = n);
+    m = n + 1;
+    inner(m);
+    for (i = [1 : 2]) inner(i);
+}
+outer(2);
+module tree(d) { echo(d = d, c = $children); if (d > 0) tree(d - 1) children(); }
+tree(2) cube(1);
+module kids() for (i = [0 : $children - 1]) let(j = $children - 1 - i) children(j);
+kids() { echo("k0"); echo("k1"); echo("k2"); }
+function outer_f(a) = let(inner = function(b) a + b) inner(10);
+echo(outer_f(5));
+module deep() { $deep = 1; mid(); }
+module mid() { echo(deep = $deep, fn = $fn); leaf($fn = 5); }
+module leaf() echo(leaf_fn = $fn, leaf_deep = $deep);
+deep();
+"#)],
+        defines: &[],
+        echo: &["inner = 18, n = 2", "inner = 2, n = 2", "inner = 8, n = 2", "d = 2, c = 1", "d = 1, c = 1", "d = 0, c = 1", "\"k2\"", "\"k1\"", "\"k0\"", "15", "deep = 1, fn = 0", "leaf_fn = 5, leaf_deep = 1"],
+        warnings: &[],
+    },
+    Case {
         name: "numbers",
         files: &[("main.scad", r#"echo(1/3, -0, 1e-7, 1e6, 123456, 1234567, 0.1 + 0.2, 2.5e20, 100000.5, 3, -12.5, 0.000012345);
 echo(1/0, -1/0, 0/0, 1e21, 7 % 3, -7 % 3, 7.5 % 2, 2 ^ 10, 2 ^ 0.5, -2 ^ 2, 1e-5, 123.456789);
@@ -291,6 +412,17 @@ echo(1.5e3, .5, 5., 1E2, 0.1 * 3, 1 - 0.9, 99999.95, 999999.5, -1e-300, 4.94e-32
 "#)],
         defines: &[],
         echo: &["0.333333, 0, 1e-7, 1e+6, 123456, 1.23457e+6, 0.3, 2.5e+20, 100001, 3, -12.5, 0.000012345", "inf, -inf, nan, 1e+21, 1, -1, 1.5, 1024, 1.41421, -4, 0.00001, 123.457", "1500, 0.5, 5, 100, 0.3, 0.1, 99999.9, 1e+6, -1e-300, 4.94066e-324"],
+        warnings: &[],
+    },
+    Case {
+        name: "numbers2",
+        files: &[("main.scad", r#"echo(1e15, 123456789, 0.1 + 0.7, 1e5, 1e-4, 12345.65, 0.5e-5, -0.000001, 3.14159265, 2/3*3);
+echo(1e308 * 10, -1e-320, 5e-324 / 2, 0.30000000000000004, 1 - 1e-16, 4503599627370497);
+echo(2 * 3 ^ 2, -2 ^ 2, 2 ^ 3 ^ 2, 2 ^ -1, (-8) ^ (1/3), 10 % 3.5, -10 % 3, 5 % 0);
+echo(1 + 2 * 3 - 4 / 2, (1 + 2) * 3, 1 < 2 == true, !true == false, 1 - -1, - - 1);
+"#)],
+        defines: &[],
+        echo: &["1e+15, 1.23457e+8, 0.8, 100000, 0.0001, 12345.6, 5e-6, -1e-6, 3.14159, 2", "inf, -9.99989e-321, 0, 0.3, 1, 4.5036e+15", "18, -4, 512, 0.5, nan, 3, -1, nan", "5, 9, true, true, 2, 1"],
         warnings: &[],
     },
     Case {
@@ -438,6 +570,7 @@ echo(len(v), len([]), len([[1], 2]));
         echo: &["[1, [2, \"a\"], true, undef], [], [[]]", "[4, 6], [2, 4, 6], [2, 4], 11, [-1, -2], [2, 3]", "[3, 7], [4, 6], [[2, 1], [4, 3]]", "10, 30, undef, undef, 10, 20, 30, 3, 20", "true, true, true, true", "3, 0, 2"],
         warnings: &[],
     },
+
 ];
 
 /// `(source, fragments)`: a circle (extruded, so the mesh has `2 n` vertices) whose fragment
@@ -589,6 +722,7 @@ fn unsupported_features_are_named_errors() {
         ("projection() cube(2);\n", "projection()", 1, 1),
         ("module m() echo(parent_module(0));\nm();\n", "parent_module()", 1, 17),
         ("translate([1, 0, 0]) {\n  cube(1);\n  rotate(5) text(\"x\");\n}\n", "text()", 3, 13),
+        ("cube(1);\nlinear_extrude(2) import(\"plate.dxf\");\n", "import of .dxf files", 2, 19),
     ];
     for (src, feature, line, col) in cases {
         let err = eval_err(src);

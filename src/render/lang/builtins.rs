@@ -112,7 +112,7 @@ fn search(needle: &Value, hay: &Value, max: usize, col: usize) -> Value {
             .iter()
             .map(|e| (e.clone(), if let Value::Vector(_) = e { e.index(&Value::Number(col as f64)) } else { e.clone() }))
             .collect(),
-        _ => return Value::Undef,
+        _ => return Value::list(Vec::new()),
     };
     // A vector key matches a whole element (OpenSCAD's rule), anything else the column.
     let find = |key: &Value| -> Vec<Value> {
@@ -185,7 +185,8 @@ fn lookup(key: f64, table: &Value) -> Value {
 fn chr_into(v: &Value, out: &mut String) {
     match v {
         Value::Number(n) => {
-            if let Some(c) = (*n >= 1.0 && n.fract() == 0.0).then(|| char::from_u32(*n as u32)).flatten() {
+            // OpenSCAD truncates (chr(65.5) is "A") and drops 0, negatives and non-code points.
+            if let Some(c) = (*n >= 1.0 && *n <= 1_114_111.0).then(|| char::from_u32(*n as u32)).flatten() {
                 out.push(c);
             }
         }
@@ -233,6 +234,10 @@ pub fn call(ev: &mut Evaluator, name: &str, a: &Args, loc: &Loc) -> Value {
             _ => None,
         },
         "pow" => n(0).zip(n(1)).map(|(b, e)| Value::Number(b.powf(e))),
+        "min" | "max" if pos.is_empty() => {
+            ev.warn(format!("{name}() number of parameters does not match"), loc);
+            return Value::Undef;
+        }
         "min" | "max" => {
             let list: Option<Vec<f64>> = if pos.len() == 1 {
                 match pos[0] {
@@ -248,7 +253,12 @@ pub fn call(ev: &mut Evaluator, name: &str, a: &Args, loc: &Loc) -> Value {
                 Value::Number(l.iter().copied().fold(l[0], pick))
             })
         }
-        "norm" => pos.first().and_then(|v| num_list(v)).map(|l| Value::Number(l.iter().map(|x| x * x).sum::<f64>().sqrt())),
+        // OpenSCAD returns undef for a non-vector without a warning.
+        "norm" => Some(
+            pos.first()
+                .and_then(|v| num_list(v))
+                .map_or(Value::Undef, |l| Value::Number(l.iter().map(|x| x * x).sum::<f64>().sqrt())),
+        ),
         "cross" => match (pos.first().and_then(|v| num_list(v)), pos.get(1).and_then(|v| num_list(v))) {
             (Some(u), Some(v)) if u.len() == 3 && v.len() == 3 => Some(Value::list(
                 [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
@@ -281,8 +291,9 @@ pub fn call(ev: &mut Evaluator, name: &str, a: &Args, loc: &Loc) -> Value {
             pos.iter().for_each(|v| chr_into(v, &mut s));
             Some(Value::String(s))
         }
+        // The code of the first character (OpenSCAD 2021.01 ignores the rest); "" is undef.
         "ord" => match pos.first() {
-            Some(Value::String(s)) if s.chars().count() == 1 => s.chars().next().map(|c| Value::Number(c as u32 as f64)),
+            Some(Value::String(s)) => Some(s.chars().next().map_or(Value::Undef, |c| Value::Number(c as u32 as f64))),
             _ => None,
         },
         "search" => {

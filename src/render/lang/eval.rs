@@ -412,6 +412,7 @@ impl Evaluator {
             return Ok(Csg::Empty);
         }
         let a = self.eval_args(args, env)?;
+        self.check_builtin_args(name, &a, loc);
         // `$` arguments of a built-in reach its children dynamically.
         let call_env = if a.items.iter().any(|(n, _)| n.as_deref().is_some_and(|n| n.starts_with('$'))) {
             let f = Frame::new(Some(env.clone()), None);
@@ -546,48 +547,94 @@ impl Evaluator {
         Ok(())
     }
 
-    fn bind_params(&mut self, params: &[Param], args: Args, frame: &Env, what: &str, loc: &Loc) -> Result<(), ScadError> {
-        let mut positional = Vec::new();
-        let mut named: Vec<(String, Value)> = Vec::new();
-        for (n, v) in args.items {
-            match n {
-                None => positional.push(v),
-                Some(n) => named.push((n, v)),
-            }
-        }
-        for (n, v) in &named {
-            if n.starts_with('$') {
-                frame.set(n, v.clone());
-            } else if !params.iter().any(|p| &p.name == n) {
-                self.warn(format!("variable {n} not specified as parameter of {what}"), loc);
-            }
-        }
-        // As in OpenSCAD 2021.01, every default is evaluated (even when the argument is
-        // given), first, in the definition's scope with the caller's `$` variables: defaults
-        // see neither the other parameters nor the call's own `$` arguments
-        // (`function f(a, b = a)` gives b = undef).
-        let mut defaults = Vec::with_capacity(params.len());
+    /// Binds call arguments to parameters as OpenSCAD 2021.01 does: every default first (see
+    /// below), then the arguments in call order: the k-th unnamed one sets the k-th parameter
+    /// (silently replacing a named one), a named one sets its parameter (warning when it was
+    /// already set), `$` names become dynamic variables of the call.
+    fn bind_params(&mut self, params: &[Param], args: Args, frame: &Env, loc: &Loc) -> Result<(), ScadError> {
+        // Every default is evaluated, even for given arguments, in the definition's scope with
+        // the caller's `$` variables: defaults see neither the other parameters nor the
+        // call's own `$` arguments (`function f(a, b = a)` gives b = undef).
+        let mut values: Vec<Value> = Vec::with_capacity(params.len());
         if params.iter().any(|p| p.default.is_some()) {
             let default_env = Arc::new(Frame::new(frame.parent.clone(), frame.dynamic.clone()));
             for p in params {
-                defaults.push(match &p.default {
+                values.push(match &p.default {
                     Some(e) => self.eval(e, &default_env)?,
                     None => Value::Undef,
                 });
             }
+        } else {
+            values.resize(params.len(), Value::Undef);
         }
-        let mut positional = positional.into_iter();
-        for (i, p) in params.iter().enumerate() {
-            let given = named.iter().rev().find(|(n, _)| *n == p.name).map(|(_, v)| v.clone());
-            let pos = positional.next();
-            let v = match (given, pos) {
-                (Some(v), _) => v,
-                (None, Some(v)) => v,
-                (None, None) => defaults.get(i).cloned().unwrap_or_default(),
-            };
+        let mut set = vec![false; params.len()];
+        let mut next_positional = 0usize;
+        let mut warned_extra = false;
+        for (n, v) in args.items {
+            match n {
+                Some(n) if n.starts_with('$') => frame.set(&n, v),
+                Some(n) => match params.iter().position(|p| p.name == n) {
+                    Some(i) => {
+                        if set[i] {
+                            self.warn(format!("argument {n} supplied more than once"), loc);
+                        }
+                        values[i] = v;
+                        set[i] = true;
+                    }
+                    None => self.warn(format!("variable {n} not specified as parameter"), loc),
+                },
+                None => {
+                    if next_positional < params.len() {
+                        values[next_positional] = v;
+                        set[next_positional] = true;
+                    } else if !warned_extra {
+                        self.warn("Too many unnamed arguments supplied", loc);
+                        warned_extra = true;
+                    }
+                    next_positional += 1;
+                }
+            }
+        }
+        for (p, v) in params.iter().zip(values) {
             frame.set(&p.name, v);
         }
         Ok(())
+    }
+
+    /// The argument warnings OpenSCAD gives for a built-in module: unknown names, too many
+    /// unnamed arguments, an argument given twice.
+    fn check_builtin_args(&mut self, name: &str, a: &Args, loc: &Loc) {
+        let Some((positional, named_only)) = modules::signature(name) else { return };
+        let mut seen: Vec<&str> = Vec::new();
+        let mut k = 0usize;
+        let mut warned_extra = false;
+        for (n, _) in &a.items {
+            match n.as_deref() {
+                Some(n) if n.starts_with('$') => {}
+                Some(n) => {
+                    let known = positional.is_some_and(|p| p.contains(&n)) || named_only.contains(&n);
+                    if !known {
+                        self.warn(format!("variable {n} not specified as parameter"), loc);
+                    } else if seen.contains(&n) {
+                        self.warn(format!("argument {n} supplied more than once"), loc);
+                    }
+                    seen.push(n);
+                }
+                None => {
+                    if let Some(p) = positional {
+                        match p.get(k) {
+                            Some(pn) => seen.push(pn),
+                            None if !warned_extra => {
+                                self.warn("Too many unnamed arguments supplied", loc);
+                                warned_extra = true;
+                            }
+                            None => {}
+                        }
+                    }
+                    k += 1;
+                }
+            }
+        }
     }
 
     fn call_user_module(
@@ -606,9 +653,8 @@ impl Evaluator {
         let frame = Arc::new(f);
         let n_children = children.iter().filter(|s| is_instantiation(s)).count();
         frame.set("$children", Value::Number(n_children as f64));
-        let what = format!("module {}", def.name);
         let result = self
-            .bind_params(&def.params, args, &frame, &what, loc)
+            .bind_params(&def.params, args, &frame, loc)
             .and_then(|_| self.assign_all(&def.body, &frame, &[]))
             .and_then(|_| self.eval_body(&def.body, &frame));
         self.depth = self.depth.saturating_sub(1);
@@ -861,11 +907,10 @@ impl Evaluator {
 
     fn call_function(&mut self, def: &Arc<FunctionDef>, def_env: &Env, args: Args, caller: &Env, loc: &Loc) -> Result<Value, ScadError> {
         self.enter(&def.name, loc)?;
-        let what = format!("function {}", def.name);
         let mut args = args;
         let result = loop {
             let frame = Arc::new(Frame::new(Some(def_env.clone()), Some(caller.clone())));
-            if let Err(e) = self.bind_params(&def.params, args, &frame, &what, loc) {
+            if let Err(e) = self.bind_params(&def.params, args, &frame, loc) {
                 break Err(e);
             }
             match self.eval_tail(&def.body, &frame, def, def_env) {

@@ -39,6 +39,36 @@ pub fn is_builtin(name: &str) -> bool {
     PRIMITIVES.contains(&name) || OPERATORS.contains(&name)
 }
 
+/// Parameters of built-in module `name` as OpenSCAD 2021.01 checks them: the parameters
+/// unnamed arguments fill, in order (`None`: not checked, as for `linear_extrude`, whose
+/// unnamed arguments OpenSCAD maps specially), and the parameters accepted only by name.
+/// `None` for modules that accept anything (`union`, `group`, ...).
+pub fn signature(name: &str) -> Option<(Option<&'static [&'static str]>, &'static [&'static str])> {
+    Some(match name {
+        "cube" | "square" => (Some(&["size", "center"]), &[]),
+        "sphere" | "circle" => (Some(&["r"]), &["d"]),
+        "cylinder" => (Some(&["h", "r1", "r2", "center"]), &["r", "d", "d1", "d2"]),
+        "polyhedron" => (Some(&["points", "faces", "convexity"]), &["triangles"]),
+        "polygon" => (Some(&["points", "paths", "convexity"]), &[]),
+        "translate" | "scale" | "mirror" => (Some(&["v"]), &[]),
+        "rotate" => (Some(&["a", "v"]), &[]),
+        "multmatrix" => (Some(&["m"]), &[]),
+        "color" => (Some(&["c", "alpha"]), &[]),
+        "resize" => (Some(&["newsize", "auto", "convexity"]), &[]),
+        "hull" => (Some(&[]), &[]),
+        "render" => (Some(&["convexity"]), &[]),
+        "linear_extrude" => {
+            (None, &["file", "layer", "height", "origin", "scale", "center", "twist", "slices", "segments", "convexity"])
+        }
+        "rotate_extrude" => (None, &["file", "layer", "origin", "scale", "convexity", "angle"]),
+        "import" => (
+            None,
+            &["file", "layer", "convexity", "origin", "scale", "width", "height", "filename", "layername", "center", "dpi", "id"],
+        ),
+        _ => return None,
+    })
+}
+
 /// True for built-ins that take child modules.
 pub fn takes_children(name: &str) -> bool {
     OPERATORS.contains(&name)
