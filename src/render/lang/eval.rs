@@ -77,25 +77,6 @@ fn group(mut items: Vec<Csg>) -> Csg {
     }
 }
 
-fn op_symbol(op: BinOp) -> &'static str {
-    match op {
-        BinOp::Add => "+",
-        BinOp::Sub => "-",
-        BinOp::Mul => "*",
-        BinOp::Div => "/",
-        BinOp::Mod => "%",
-        BinOp::Pow => "^",
-        BinOp::Lt => "<",
-        BinOp::Le => "<=",
-        BinOp::Gt => ">",
-        BinOp::Ge => ">=",
-        BinOp::Eq => "==",
-        BinOp::Ne => "!=",
-        BinOp::And => "&&",
-        BinOp::Or => "||",
-    }
-}
-
 fn is_instantiation(s: &Stmt) -> bool {
     matches!(s.kind, StmtKind::Instantiate { .. } | StmtKind::If { .. } | StmtKind::Block(_))
 }
@@ -732,7 +713,7 @@ impl Evaluator {
                         {
                             format!("vector*vector requires matching lengths ({} != {})", l.len(), r.len())
                         }
-                        _ => format!("undefined operation ({} {} {})", x.type_name(), op_symbol(*op), y.type_name()),
+                        _ => format!("undefined operation ({} {} {})", x.type_name(), op.symbol(), y.type_name()),
                     };
                     self.warn(message, &e.loc);
                 }
