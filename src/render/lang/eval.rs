@@ -77,25 +77,6 @@ fn group(mut items: Vec<Csg>) -> Csg {
     }
 }
 
-fn op_symbol(op: BinOp) -> &'static str {
-    match op {
-        BinOp::Add => "+",
-        BinOp::Sub => "-",
-        BinOp::Mul => "*",
-        BinOp::Div => "/",
-        BinOp::Mod => "%",
-        BinOp::Pow => "^",
-        BinOp::Lt => "<",
-        BinOp::Le => "<=",
-        BinOp::Gt => ">",
-        BinOp::Ge => ">=",
-        BinOp::Eq => "==",
-        BinOp::Ne => "!=",
-        BinOp::And => "&&",
-        BinOp::Or => "||",
-    }
-}
-
 fn is_instantiation(s: &Stmt) -> bool {
     matches!(s.kind, StmtKind::Instantiate { .. } | StmtKind::If { .. } | StmtKind::Block(_))
 }
@@ -335,11 +316,11 @@ impl Evaluator {
                 (group(self.scoped_group(branch, env, None)?), *modifier)
             }
             StmtKind::Block(b) => (group(self.scoped_group(b, env, None)?), Modifier::None),
-            StmtKind::Instantiate { name, args, children, modifier, first_arg_text } => {
+            StmtKind::Instantiate { name, args, children, modifier, .. } => {
                 if matches!(modifier, Modifier::Disable | Modifier::Background) {
                     return Ok(Csg::Empty);
                 }
-                (self.call_module(name, args, children, env, &s.loc, first_arg_text)?, *modifier)
+                (self.call_module(name, args, children, env, &s.loc)?, *modifier)
             }
             _ => return Ok(Csg::Empty),
         };
@@ -364,7 +345,6 @@ impl Evaluator {
         children: &Arc<Vec<Stmt>>,
         env: &Env,
         loc: &Loc,
-        first_arg_text: &str,
     ) -> Result<Csg, ScadError> {
         match name {
             "for" | "intersection_for" => {
@@ -392,7 +372,7 @@ impl Evaluator {
             }
             "assert" => {
                 let a = self.eval_args(args, env)?;
-                self.check_assert(&a, first_arg_text, loc)?;
+                self.check_assert(&a, args, loc)?;
                 return Ok(group(self.scoped_group(children, env, None)?));
             }
             "children" => {
@@ -413,6 +393,7 @@ impl Evaluator {
             return Ok(Csg::Empty);
         }
         let a = self.eval_args(args, env)?;
+        self.check_builtin_args(name, &a, loc);
         // `$` arguments of a built-in reach its children dynamically.
         let call_env = if a.items.iter().any(|(n, _)| n.as_deref().is_some_and(|n| n.starts_with('$'))) {
             let f = Frame::new(Some(env.clone()), None);
@@ -497,13 +478,14 @@ impl Evaluator {
         self.echoes.push(format!("ECHO: {}", parts.join(", ")));
     }
 
-    fn check_assert(&mut self, a: &Args, text: &str, loc: &Loc) -> Result<(), ScadError> {
+    /// Fails when the condition is false, quoting it as OpenSCAD prints it (`'(w > 2)'`).
+    fn check_assert(&mut self, a: &Args, exprs: &[Arg], loc: &Loc) -> Result<(), ScadError> {
         let cond = a.get("condition", Some(0)).cloned().unwrap_or(Value::Undef);
         if cond.truthy() {
             return Ok(());
         }
         let message = a.get("message", Some(1)).map(|m| m.to_echo_string());
-        Err(ScadError::Assertion { condition: text.to_string(), message, loc: loc.clone() })
+        Err(ScadError::Assertion { condition: condition_text(exprs), message, loc: loc.clone() })
     }
 
     fn children(&mut self, a: &Args, env: &Env, loc: &Loc) -> Result<Csg, ScadError> {
@@ -546,37 +528,94 @@ impl Evaluator {
         Ok(())
     }
 
-    fn bind_params(&mut self, params: &[Param], args: Args, frame: &Env, what: &str, loc: &Loc) -> Result<(), ScadError> {
-        let mut positional = Vec::new();
-        let mut named: Vec<(String, Value)> = Vec::new();
+    /// Binds call arguments to parameters as OpenSCAD 2021.01 does: every default first (see
+    /// below), then the arguments in call order: the k-th unnamed one sets the k-th parameter
+    /// (silently replacing a named one), a named one sets its parameter (warning when it was
+    /// already set), `$` names become dynamic variables of the call.
+    fn bind_params(&mut self, params: &[Param], args: Args, frame: &Env, loc: &Loc) -> Result<(), ScadError> {
+        // Every default is evaluated, even for given arguments, in the definition's scope with
+        // the caller's `$` variables: defaults see neither the other parameters nor the
+        // call's own `$` arguments (`function f(a, b = a)` gives b = undef).
+        let mut values: Vec<Value> = Vec::with_capacity(params.len());
+        if params.iter().any(|p| p.default.is_some()) {
+            let default_env = Arc::new(Frame::new(frame.parent.clone(), frame.dynamic.clone()));
+            for p in params {
+                values.push(match &p.default {
+                    Some(e) => self.eval(e, &default_env)?,
+                    None => Value::Undef,
+                });
+            }
+        } else {
+            values.resize(params.len(), Value::Undef);
+        }
+        let mut set = vec![false; params.len()];
+        let mut next_positional = 0usize;
+        let mut warned_extra = false;
         for (n, v) in args.items {
             match n {
-                None => positional.push(v),
-                Some(n) => named.push((n, v)),
-            }
-        }
-        for (n, v) in &named {
-            if n.starts_with('$') {
-                frame.set(n, v.clone());
-            } else if !params.iter().any(|p| &p.name == n) {
-                self.warn(format!("variable {n} not specified as parameter of {what}"), loc);
-            }
-        }
-        let mut positional = positional.into_iter();
-        for p in params {
-            let given = named.iter().rev().find(|(n, _)| *n == p.name).map(|(_, v)| v.clone());
-            let pos = positional.next();
-            let v = match (given, pos) {
-                (Some(v), _) => v,
-                (None, Some(v)) => v,
-                (None, None) => match &p.default {
-                    Some(e) => self.eval(e, frame)?,
-                    None => Value::Undef,
+                Some(n) if n.starts_with('$') => frame.set(&n, v),
+                Some(n) => match params.iter().position(|p| p.name == n) {
+                    Some(i) => {
+                        if set[i] {
+                            self.warn(format!("argument {n} supplied more than once"), loc);
+                        }
+                        values[i] = v;
+                        set[i] = true;
+                    }
+                    None => self.warn(format!("variable {n} not specified as parameter"), loc),
                 },
-            };
+                None => {
+                    if next_positional < params.len() {
+                        values[next_positional] = v;
+                        set[next_positional] = true;
+                    } else if !warned_extra {
+                        self.warn("Too many unnamed arguments supplied", loc);
+                        warned_extra = true;
+                    }
+                    next_positional += 1;
+                }
+            }
+        }
+        for (p, v) in params.iter().zip(values) {
             frame.set(&p.name, v);
         }
         Ok(())
+    }
+
+    /// The argument warnings OpenSCAD gives for a built-in module: unknown names, too many
+    /// unnamed arguments, an argument given twice.
+    fn check_builtin_args(&mut self, name: &str, a: &Args, loc: &Loc) {
+        let Some((positional, named_only)) = modules::signature(name) else { return };
+        let mut seen: Vec<&str> = Vec::new();
+        let mut k = 0usize;
+        let mut warned_extra = false;
+        for (n, _) in &a.items {
+            match n.as_deref() {
+                Some(n) if n.starts_with('$') => {}
+                Some(n) => {
+                    let known = positional.is_some_and(|p| p.contains(&n)) || named_only.contains(&n);
+                    if !known {
+                        self.warn(format!("variable {n} not specified as parameter"), loc);
+                    } else if seen.contains(&n) {
+                        self.warn(format!("argument {n} supplied more than once"), loc);
+                    }
+                    seen.push(n);
+                }
+                None => {
+                    if let Some(p) = positional {
+                        match p.get(k) {
+                            Some(pn) => seen.push(pn),
+                            None if !warned_extra => {
+                                self.warn("Too many unnamed arguments supplied", loc);
+                                warned_extra = true;
+                            }
+                            None => {}
+                        }
+                    }
+                    k += 1;
+                }
+            }
+        }
     }
 
     fn call_user_module(
@@ -595,9 +634,8 @@ impl Evaluator {
         let frame = Arc::new(f);
         let n_children = children.iter().filter(|s| is_instantiation(s)).count();
         frame.set("$children", Value::Number(n_children as f64));
-        let what = format!("module {}", def.name);
         let result = self
-            .bind_params(&def.params, args, &frame, &what, loc)
+            .bind_params(&def.params, args, &frame, loc)
             .and_then(|_| self.assign_all(&def.body, &frame, &[]))
             .and_then(|_| self.eval_body(&def.body, &frame));
         self.depth = self.depth.saturating_sub(1);
@@ -632,6 +670,10 @@ impl Evaluator {
                                 &e.loc,
                             );
                             std::mem::swap(&mut start, &mut end);
+                        } else if s.is_some() && step < 0.0 && start < end {
+                            self.warn("begin is smaller than the end, but step is negative", &e.loc);
+                        } else if s.is_some() && step > 0.0 && start > end {
+                            self.warn("begin is greater than the end, but step is positive", &e.loc);
                         }
                         Value::Range { start, step, end }
                     }
@@ -659,11 +701,21 @@ impl Evaluator {
             ExprKind::Binary(BinOp::And, a, b) => Value::Bool(self.eval(a, env)?.truthy() && self.eval(b, env)?.truthy()),
             ExprKind::Binary(BinOp::Or, a, b) => Value::Bool(self.eval(a, env)?.truthy() || self.eval(b, env)?.truthy()),
             ExprKind::Binary(op, a, b) => {
-                let x = self.eval(a, env)?;
+                // OpenSCAD 2021.01 (built with GCC) evaluates the right operand first; the
+                // order shows in warnings and in echo() side effects.
                 let y = self.eval(b, env)?;
+                let x = self.eval(a, env)?;
                 let v = binary(*op, &x, &y);
                 if matches!(v, Value::Undef) {
-                    self.warn(format!("undefined operation ({} {} {})", x.type_name(), op_symbol(*op), y.type_name()), &e.loc);
+                    let message = match (op, &x, &y) {
+                        (BinOp::Mul, Value::Vector(l), Value::Vector(r))
+                            if l.len() != r.len() && [l, r].iter().all(|v| v.first().is_some_and(|e| matches!(e, Value::Number(_)))) =>
+                        {
+                            format!("vector*vector requires matching lengths ({} != {})", l.len(), r.len())
+                        }
+                        _ => format!("undefined operation ({} {} {})", x.type_name(), op.symbol(), y.type_name()),
+                    };
+                    self.warn(message, &e.loc);
                 }
                 v
             }
@@ -694,9 +746,9 @@ impl Evaluator {
                 self.eval(body, &f)?
             }
             ExprKind::FunctionLiteral(def) => Value::Function(Arc::new(Closure { def: def.clone(), env: env.clone() })),
-            ExprKind::Assert(args, body, text) => {
+            ExprKind::Assert(args, body, _) => {
                 let a = self.eval_args(args, env)?;
-                self.check_assert(&a, text, &e.loc)?;
+                self.check_assert(&a, args, &e.loc)?;
                 match body {
                     Some(b) => self.eval(b, env)?,
                     None => Value::Undef,
@@ -727,19 +779,18 @@ impl Evaluator {
                 let mut n = 0usize;
                 while self.eval(cond, &frame)?.truthy() {
                     self.eval_lc(body, &frame, out)?;
+                    // The updates run in order, each seeing the ones before it
+                    // (`i = i + 1, s = s + i` adds the new i), like let().
                     let next = Arc::new(Frame::new(Some(env.clone()), None));
-                    for a in update {
-                        let v = self.eval(&a.expr, &frame)?;
-                        if let Some(n) = &a.name {
-                            next.set(n, v);
-                        }
-                    }
-                    // Variables not updated keep their values.
                     for a in init {
                         if let Some(n) = &a.name {
-                            if next.get_local(n).is_none() {
-                                next.set(n, frame.get_local(n).unwrap_or_default());
-                            }
+                            next.set(n, frame.get_local(n).unwrap_or_default());
+                        }
+                    }
+                    for a in update {
+                        let v = self.eval(&a.expr, &next)?;
+                        if let Some(n) = &a.name {
+                            next.set(n, v);
                         }
                     }
                     frame = next;
@@ -837,11 +888,10 @@ impl Evaluator {
 
     fn call_function(&mut self, def: &Arc<FunctionDef>, def_env: &Env, args: Args, caller: &Env, loc: &Loc) -> Result<Value, ScadError> {
         self.enter(&def.name, loc)?;
-        let what = format!("function {}", def.name);
         let mut args = args;
         let result = loop {
             let frame = Arc::new(Frame::new(Some(def_env.clone()), Some(caller.clone())));
-            if let Err(e) = self.bind_params(&def.params, args, &frame, &what, loc) {
+            if let Err(e) = self.bind_params(&def.params, args, &frame, loc) {
                 break Err(e);
             }
             match self.eval_tail(&def.body, &frame, def, def_env) {
