@@ -65,6 +65,7 @@ pub fn run(quick: bool) -> Result<()> {
         row("optimise (20 COBYLA starts)", kind.name(), ms, "< 50 ms");
     }
     row("optimise all holders of a pipe", "3 pipe clamps", cyl_total, "< 200 ms");
+    crate::render::bench::bench_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t))?;
     crate::pictures::bench_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t))?;
     Ok(())
 }
