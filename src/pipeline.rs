@@ -117,7 +117,7 @@ enum SideOption {
     Mechanical { design: HolderDesign, pose: Matrix4<f64> },
     /// A free-form shell: `solid` takes the rod; `extra_parts` are the other parts of a split
     /// shell (printed separately, snapped on), each with the direction it comes off.
-    Shell { shell: Box<ShellCandidate>, solid: Mesh, extra_parts: Vec<freeform::split::ShellPart> },
+    Shell { shell: Box<ShellCandidate>, solid: Mesh, removal: Vector3<f64>, extra_parts: Vec<freeform::split::ShellPart> },
     Printed { mesh: Mesh },
 }
 
@@ -387,7 +387,7 @@ fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, toward: &Point3<f64
                     .map(|(k, _)| k)
                     .unwrap_or(0);
                 let main = ps.remove(near);
-                out.push(SideOption::Shell { shell: Box::new(shell), solid: main.mesh, extra_parts: ps });
+                out.push(SideOption::Shell { shell: Box::new(shell), solid: main.mesh, removal: main.removal, extra_parts: ps });
             }
             (Err(why), _) | (Ok(_), Err(why)) => {
                 warnings.push(format!("object '{}': shell candidate {} dropped: {why}", o.name, i + 1));
@@ -750,7 +750,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                     asides.push(AssemblySide::Mechanical { design: design.clone(), pose: *pose, object: objects[i].name.clone() });
                     holder_entries.push(mechanical_entry(&objects[i].name, design));
                 }
-                SideOption::Shell { shell, solid, extra_parts } => {
+                SideOption::Shell { shell, solid, removal, extra_parts } => {
                     // Further parts of a split shell: printed separately and snapped on.
                     let mut part_files = Vec::new();
                     let mut removals = Vec::new();
@@ -789,6 +789,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                         "parts": 1 + extra_parts.len(),
                         "part_files": part_files,
                         "part_removal_directions": removals,
+                        "removal_direction": if extra_parts.is_empty() { serde_json::Value::Null } else { json!([removal.x, removal.y, removal.z]) },
                         "volume_mm3": solid.volume(),
                         "thickness_mm": objects[i].section.shell_thickness_mm,
                         "clearance_mm": objects[i].section.clearance_mm,

@@ -187,3 +187,58 @@ fn the_demo_writes_a_print_ready_connector() {
     let m3 = autoconnect::mesh::io::load(&out.join("c01/connector.3mf")).unwrap();
     assert!((m3.volume() - m.volume()).abs() / m.volume() < 1e-3);
 }
+
+#[test]
+fn an_object_with_nothing_free_gets_a_split_shell_whose_parts_each_come_off() {
+    // A potted-meat can held all round (no free direction), beside a desk board's edge.
+    let d = tempfile::tempdir().unwrap();
+    let mesh = common::shared_mesh("public/meatcan.obj");
+    let job_text = format!(
+        r#"units = "mm"
+safety_factor = 3.0
+[output]
+candidates = 2
+generated = 8
+seed = 3
+[[object]]
+name = "can"
+role = "held"
+mesh = "{}"
+mesh_units = "cm"
+mass_kg = 0.3
+holder = "free_form"
+[[object]]
+name = "desk"
+role = "base"
+shape = {{ type = "box_edge", point = [0, 90, 0], edge = [1, 0, 0], outward = [0, -1, 0], up = [0, 0, 1], thickness = 18 }}
+"#,
+        mesh.display()
+    );
+    let job_path = d.path().join("job.toml");
+    std::fs::write(&job_path, job_text).unwrap();
+    let job = autoconnect::job::load_job(&job_path).unwrap();
+    let out = d.path().join("out");
+    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false };
+    pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let can = autoconnect::scene::build_scene(&job).unwrap().held.mesh.unwrap();
+    for c in report["candidates"].as_array().unwrap() {
+        let shell = &c["holders"][0];
+        assert_eq!(shell["type"], "free_form");
+        assert!(shell["parts"].as_u64().unwrap() >= 2, "{shell}");
+        let dirs = shell["part_removal_directions"].as_array().unwrap();
+        let files: Vec<&str> = shell["part_files"].as_array().unwrap().iter().filter_map(|f| f.as_str()).filter(|f| f.ends_with(".stl")).collect();
+        assert_eq!(files.len(), dirs.len());
+        for (f, dir) in files.iter().zip(dirs) {
+            let part = autoconnect::mesh::io::load(&out.join(f)).unwrap();
+            assert!(check::inspect(&part).printable(), "{f}");
+            let v: Vec<f64> = dir.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            let off = -nalgebra::Vector3::new(v[0], v[1], v[2]);
+            let dist = autoconnect::freeform::verify::escape_distance(&can, &part, &off);
+            assert!(autoconnect::freeform::verify::slides_out(&can, &part, &off, dist), "{f} does not come off");
+        }
+        // The rod's part, fused with the rod and the clamp, is the print-ready connector.
+        let stl = autoconnect::mesh::io::load(&rel(&out, &c["files"]["stl"])).unwrap();
+        assert!(check::inspect(&stl).printable());
+    }
+}
