@@ -29,8 +29,16 @@ pub const SHEET_COLUMNS: usize = 3;
 
 /// Grey of the objects in candidate pictures.
 const OBJECT_GREY: [u8; 3] = [170, 170, 170];
-/// Colour of mechanical holders (holder-library modules).
+/// Colour of the held object's mechanical holder (holder-library modules).
 pub const HOLDER_COLOR: [u8; 3] = [230, 126, 34];
+/// Colour of the base object's mechanical holder.
+pub const BASE_HOLDER_COLOR: [u8; 3] = [192, 57, 90];
+/// Colour of the gravity arrow in placement previews.
+pub const GRAVITY_COLOR: [u8; 3] = [200, 30, 30];
+/// Colour of the centre-of-mass marker in placement previews.
+pub const COM_COLOR: [u8; 3] = [250, 200, 0];
+/// Colour of free-direction arrows in placement previews.
+pub const FREE_COLOR: [u8; 3] = [30, 120, 200];
 /// Colour of free-form shells and printed objects.
 pub const SHELL_COLOR: [u8; 3] = [66, 133, 214];
 /// Colour of rods.
@@ -63,23 +71,38 @@ fn shape_label(o: &PlacedObject) -> String {
 }
 
 /// Items for the two objects: meshes (grey or their palette colour) and labelled shapes as
-/// translucent primitives.
-fn object_items(scene: &Scene, grey: bool) -> Vec<Item> {
+/// translucent primitives, plus their legend entries. Objects named in `skip` are left out
+/// (a printed object is drawn as part of the connector).
+fn object_items(scene: &Scene, grey: bool, skip: &[String]) -> (Vec<Item>, Vec<([u8; 3], String)>) {
     let extent = shape_extent(scene);
     let mut items = Vec::new();
+    let mut legend = Vec::new();
     for (i, o) in [&scene.held, &scene.base].into_iter().enumerate() {
+        if skip.contains(&o.name) {
+            continue;
+        }
+        let role = if i == 0 { "held" } else { "base" };
         let color = if grey { OBJECT_GREY } else { palette(i + 6) };
         if let Some(m) = &o.mesh {
             items.push(Item::Mesh { mesh: m.clone(), color, alpha: if grey { 0.55 } else { 1.0 }, label: Some(o.name.clone()) });
+            if !grey {
+                legend.push((color, format!("{} ({role}): mesh", o.name)));
+            }
         }
         if let Some(s) = &o.shape {
             let proxy = s.proxy_mesh(extent, 48);
             let alpha = if o.mesh.is_some() { 0.3 } else { 0.45 };
             let c = if grey { OBJECT_GREY } else { palette(i * 3 + 1) };
             items.push(Item::ghost(proxy, c, alpha, &shape_label(o)));
+            if !grey {
+                legend.push((c, format!("{} ({role}): {}", o.name, s.type_name())));
+            }
         }
     }
-    items
+    if grey && !items.is_empty() {
+        legend.push((OBJECT_GREY, "objects".to_string()));
+    }
+    (items, legend)
 }
 
 /// Free directions of an object as unit vectors (world frame).
@@ -95,19 +118,19 @@ fn free_directions(o: &PlacedObject) -> Vec<Vector3<f64>> {
 
 /// The placement preview of a job: objects, shapes, centre of mass, gravity, free directions.
 pub fn job_scene(scene: &Scene, job: &Job) -> crate::preview::Scene {
-    let mut items = object_items(scene, false);
+    let (mut items, mut legend) = object_items(scene, false, &[]);
     let size = shape_extent(scene);
     let com = scene.held.center_of_mass;
     items.push(Item::Marker {
         at: com,
-        color: [250, 200, 0],
+        color: COM_COLOR,
         label: Some(format!("centre of mass, {} kg", scene.held.mass_kg)),
     });
     items.push(Item::Arrow {
         from: com,
         dir: scene.gravity,
         length_mm: size * 0.35,
-        color: [200, 30, 30],
+        color: GRAVITY_COLOR,
         label: Some("gravity".into()),
     });
     for o in [&scene.held, &scene.base] {
@@ -117,12 +140,17 @@ pub fn job_scene(scene: &Scene, job: &Job) -> crate::preview::Scene {
                 from,
                 dir: d,
                 length_mm: size * 0.3,
-                color: [30, 120, 200],
+                color: FREE_COLOR,
                 label: Some(format!("free {} [{:.2}, {:.2}, {:.2}]", o.name, d.x, d.y, d.z)),
             });
         }
     }
-    crate::preview::Scene { items, title: Some(format!("{} (units: mm)", job.display_name())) }
+    legend.push((GRAVITY_COLOR, "gravity".into()));
+    legend.push((COM_COLOR, "centre of mass".into()));
+    if items.iter().any(|i| matches!(i, Item::Arrow { color, .. } if *color == FREE_COLOR)) {
+        legend.push((FREE_COLOR, "free direction".into()));
+    }
+    crate::preview::Scene { items, title: Some(format!("{} (units: mm)", job.display_name())), legend, label_views: Vec::new() }
 }
 
 /// Writes the placement preview PNG of a job to `out` (refuses an existing file without `force`).
@@ -166,19 +194,159 @@ pub fn split_connector(connector: &Mesh, solids: &[Mesh], rods: &[crate::rod::Ro
     [pick(0), pick(1), pick(2)]
 }
 
-/// The picture of one candidate: objects grey and translucent, the connector coloured by part.
-pub fn candidate_scene(scene: &Scene, entry: &CandidateEntry, connector: &Mesh, solids: &[Mesh]) -> crate::preview::Scene {
-    let mut items = object_items(scene, true);
-    let [holder, shell, rod] = split_connector(connector, solids, &entry.rods);
-    for (mesh, color, label) in [(holder, HOLDER_COLOR, "holder"), (shell, SHELL_COLOR, "shell"), (rod, ROD_COLOR, "rod")] {
-        if !mesh.is_empty() {
-            items.push(Item::Mesh { mesh, color, alpha: 1.0, label: Some(label.into()) });
+/// One coloured part of a candidate's connector, as drawn in its picture.
+#[derive(Clone, Debug)]
+pub struct ConnectorPart {
+    /// The part's triangles (world mm).
+    pub mesh: Mesh,
+    /// Its colour.
+    pub color: [u8; 3],
+    /// What it is, e.g. `can: strap_pipe_clamp`, `rod r 3.2`.
+    pub label: String,
+}
+
+/// Connected components of a triangle set (triangles sharing a vertex), as lists of triangles.
+fn components(m: &Mesh) -> Vec<Vec<usize>> {
+    let mut parent: Vec<u32> = (0..m.vertices.len() as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for t in &m.triangles {
+        let a = find(&mut parent, t[0]);
+        for &v in &t[1..] {
+            let b = find(&mut parent, v);
+            if a != b {
+                parent[b as usize] = a;
+            }
         }
     }
+    let mut groups: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for (i, t) in m.triangles.iter().enumerate() {
+        groups.entry(find(&mut parent, t[0])).or_default().push(i);
+    }
+    groups.into_values().collect()
+}
+
+/// Distance from `p` to an object's surface: its shape when it has one, else its mesh.
+fn object_distance(o: &PlacedObject, tree: Option<&TriangleBvh>, p: &Point3<f64>) -> f64 {
+    if let Some(s) = &o.shape {
+        return s.signed_distance(p).abs();
+    }
+    tree.and_then(|t| t.nearest(p, f64::INFINITY)).map(|n| n.distance).unwrap_or(f64::INFINITY)
+}
+
+/// Splits a candidate's connector into coloured parts: the rod, each free-form shell or printed
+/// object (the triangles lying on `solids[i]`), and the mechanical holders, each connected
+/// holder piece attributed to the object it lies closer to (held side [`HOLDER_COLOR`], base
+/// side [`BASE_HOLDER_COLOR`]).
+pub fn connector_parts(scene: &Scene, entry: &CandidateEntry, connector: &Mesh, solids: &[Mesh]) -> Vec<ConnectorPart> {
+    let connector = if connector.vertices.len() >= 2 * connector.triangles.len() && !connector.triangles.is_empty() {
+        connector.weld(1e-7 * connector.bbox().size().norm().max(1e-9))
+    } else {
+        connector.clone()
+    };
+    let [holder, shell, rod] = split_connector(&connector, solids, &entry.rods);
+    let mut parts = Vec::new();
+    // Holders: per connected piece, the nearer object (area-weighted vote of its triangles).
+    if !holder.is_empty() {
+        let objects = [&scene.held, &scene.base];
+        let trees: Vec<Option<TriangleBvh>> =
+            objects.iter().map(|o| if o.shape.is_none() { o.mesh.as_ref().map(TriangleBvh::new) } else { None }).collect();
+        let mut side_tris: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
+        // Per triangle: the nearer object. A piece that is (nearly) all one side's goes to that
+        // side whole (tabs and bolts pointing at the other object stay with their holder);
+        // pieces where two holders touch keep the per-triangle split.
+        let side: Vec<usize> = (0..holder.triangles.len())
+            .into_par_iter()
+            .map(|t| {
+                let c = holder.barycentre(t);
+                let d: Vec<f64> = (0..2).map(|i| object_distance(objects[i], trees[i].as_ref(), &c)).collect();
+                usize::from(d[1] < d[0])
+            })
+            .collect();
+        for comp in components(&holder) {
+            let mut area = [0.0; 2];
+            for &t in &comp {
+                area[side[t]] += holder.triangle_area(t);
+            }
+            let total = (area[0] + area[1]).max(1e-300);
+            if area[1] / total < 0.15 {
+                side_tris[0].extend(comp);
+            } else if area[0] / total < 0.15 {
+                side_tris[1].extend(comp);
+            } else {
+                for t in comp {
+                    side_tris[side[t]].push(t);
+                }
+            }
+        }
+        for (i, tris) in side_tris.iter().enumerate() {
+            if tris.is_empty() {
+                continue;
+            }
+            let name = &objects[i].name;
+            let kind = entry
+                .holders
+                .iter()
+                .find(|h| h["object"].as_str() == Some(name) && h.get("grip_force_n").is_some())
+                .or_else(|| entry.holders.iter().find(|h| h["object"].as_str() == Some(name)))
+                .and_then(|h| h["type"].as_str())
+                .unwrap_or("holder");
+            parts.push(ConnectorPart {
+                mesh: holder.submesh(tris),
+                color: if i == 0 { HOLDER_COLOR } else { BASE_HOLDER_COLOR },
+                label: format!("{name}: {kind}"),
+            });
+        }
+    }
+    if !shell.is_empty() {
+        let names: Vec<String> = entry
+            .holders
+            .iter()
+            .filter(|h| matches!(h["type"].as_str(), Some("free_form" | "printed")))
+            .map(|h| format!("{}: {}", h["object"].as_str().unwrap_or("?"), if h["type"] == "printed" { "printed" } else { "shell" }))
+            .collect();
+        let label = if names.is_empty() { "shell".to_string() } else { names.join(", ") };
+        parts.push(ConnectorPart { mesh: shell, color: SHELL_COLOR, label });
+    }
+    if !rod.is_empty() {
+        parts.push(ConnectorPart { mesh: rod, color: ROD_COLOR, label: format!("rod r {:.1}", entry.rod.radius_mm) });
+    }
+    parts
+}
+
+/// The picture of one candidate: objects grey and translucent, the connector coloured by part.
+pub fn candidate_scene(scene: &Scene, entry: &CandidateEntry, connector: &Mesh, solids: &[Mesh]) -> crate::preview::Scene {
+    let printed: Vec<String> = entry
+        .holders
+        .iter()
+        .filter(|h| h["type"] == "printed")
+        .filter_map(|h| h["object"].as_str().map(str::to_string))
+        .collect();
+    let (mut items, grey) = object_items(scene, true, &printed);
+    let mut legend = Vec::new();
+    for p in connector_parts(scene, entry, connector, solids) {
+        legend.push((p.color, p.label.clone()));
+        items.push(Item::Mesh { mesh: p.mesh, color: p.color, alpha: 1.0, label: Some(p.label) });
+    }
+    legend.extend(grey);
     let types: Vec<String> = entry.holders.iter().map(|h| h["type"].as_str().unwrap_or("?").to_string()).collect();
     crate::preview::Scene {
         items,
-        title: Some(format!("{}: {}, {:.0} mm^3, rod r {:.1} mm", entry.id, types.join(" + "), entry.volume_mm3, entry.rod.radius_mm)),
+        title: Some(format!(
+            "{}: {}, {:.0} mm³, {:.1} g, rod r {:.1} mm",
+            entry.id,
+            types.join(" + "),
+            entry.volume_mm3,
+            entry.mass_g,
+            entry.rod.radius_mm
+        )),
+        legend,
+        label_views: vec![View::Iso],
     }
 }
 

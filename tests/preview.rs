@@ -4,7 +4,7 @@
 //! `pick` (the print-ready mesh equals the assembly's render; PrusaSlicer's estimate).
 
 use autoconnect::mesh::{check, io};
-use autoconnect::pictures::{HOLDER_COLOR, ROD_COLOR, SHEET_COLUMNS, TILE_PX, VIEWS};
+use autoconnect::pictures::{BASE_HOLDER_COLOR, COM_COLOR, FREE_COLOR, GRAVITY_COLOR, HOLDER_COLOR, ROD_COLOR, SHEET_COLUMNS, TILE_PX, VIEWS};
 use autoconnect::pipeline::{self, ConnectOptions};
 use autoconnect::preview::sheet::CAPTION_H;
 use autoconnect::preview::{Image, Rgb};
@@ -137,9 +137,10 @@ fn changed_fraction(a: &Image, b: &Image) -> f64 {
     diff as f64 / (a.width as f64 * a.height as f64)
 }
 
-/// Expected size of a titled 3-view picture.
+/// Expected size of a titled 3-view picture with a legend line.
 fn picture_size() -> (u32, u32) {
-    (VIEWS.len() as u32 * TILE_PX.0, TILE_PX.1 + autoconnect::preview::scene::TITLE_H)
+    use autoconnect::preview::scene::{LEGEND_H, TITLE_H};
+    (VIEWS.len() as u32 * TILE_PX.0, TILE_PX.1 + TITLE_H + LEGEND_H)
 }
 
 fn assert_not_blank(img: &Image, what: &str) {
@@ -179,8 +180,8 @@ fn the_placement_preview_shows_objects_shapes_gravity_and_changes_with_the_pose(
     let tile_w = TILE_PX.0;
     for k in 0..VIEWS.len() as u32 {
         let tile = Some((k * tile_w, 0, tile_w, a.height));
-        assert!(count_hue(&a, [200, 30, 30], tile) > 30, "view {k}: no gravity arrow");
-        assert!(count_hue(&a, [250, 200, 0], tile) > 10, "view {k}: no centre-of-mass marker");
+        assert!(count_hue(&a, GRAVITY_COLOR, tile) > 30, "view {k}: no gravity arrow");
+        assert!(count_hue(&a, COM_COLOR, tile) > 10, "view {k}: no centre-of-mass marker");
     }
     // Moving the can 40 mm changes the picture.
     let f = changed_fraction(&a, &b);
@@ -208,7 +209,7 @@ fn declared_free_directions_are_drawn_as_arrows() {
     let (p, f) = (d.path().join("p.png"), d.path().join("f.png"));
     autoconnect::commands::preview(&plain, &p, false).unwrap();
     autoconnect::commands::preview(&free, &f, false).unwrap();
-    let blue = [30, 120, 200];
+    let blue = FREE_COLOR;
     let (np, nf) = (count_hue(&load_png(&p), blue, None), count_hue(&load_png(&f), blue, None));
     assert!(nf > np + 50, "free-direction arrow pixels: {np} without, {nf} with a declared direction");
 }
@@ -252,14 +253,18 @@ fn every_candidate_gets_a_picture_with_grey_objects_and_a_coloured_connector() {
         let img = load_png(&c.out.join(id).join("preview.png"));
         assert_eq!((img.width, img.height), picture_size(), "{id}");
         assert_not_blank(&img, id);
-        let (holder, rod, grey) = (count_hue(&img, HOLDER_COLOR, None), count_hue(&img, ROD_COLOR, None), count_grey(&img));
-        assert!(holder > 2000, "{id}: {holder} holder-coloured pixels");
+        let (held, base) = (count_hue(&img, HOLDER_COLOR, None), count_hue(&img, BASE_HOLDER_COLOR, None));
+        let (rod, grey) = (count_hue(&img, ROD_COLOR, None), count_grey(&img));
+        // Each side's holder in its own colour, the rod in another, the objects grey.
+        assert!(held > 1000, "{id}: {held} pixels in the held side's holder colour");
+        assert!(base > 1000, "{id}: {base} pixels in the base side's holder colour");
         assert!(rod > 100, "{id}: {rod} rod-coloured pixels");
         assert!(grey > 2000, "{id}: {grey} grey object pixels");
         // Every view shows the connector.
         for k in 0..VIEWS.len() as u32 {
             let tile = Some((k * TILE_PX.0, 0, TILE_PX.0, img.height));
-            assert!(count_hue(&img, HOLDER_COLOR, tile) > 300, "{id} view {k}: no holder");
+            assert!(count_hue(&img, HOLDER_COLOR, tile) > 150, "{id} view {k}: no held-side holder");
+            assert!(count_hue(&img, BASE_HOLDER_COLOR, tile) > 150, "{id} view {k}: no base-side holder");
         }
         pictures.push(img);
     }

@@ -73,9 +73,10 @@ impl Framebuffer {
         });
     }
 
-    /// Blends a flat translucent triangle of colour `c` and opacity `alpha` where it is in front
-    /// of the opaque depth (no depth write). Draw translucent triangles back to front.
-    pub fn translucent_triangle(&mut self, v: &[ScreenVertex; 3], c: [f32; 3], alpha: f32) {
+    /// Blends a flat translucent triangle of colour `c` and opacity `alpha` where it is more than
+    /// `bias` in front of the opaque depth (no depth write). Draw translucent triangles back to
+    /// front.
+    pub fn translucent_triangle(&mut self, v: &[ScreenVertex; 3], c: [f32; 3], alpha: f32, bias: f32) {
         let (w, h) = (self.w(), self.h());
         let width = w as usize;
         let al = alpha.clamp(0.0, 1.0);
@@ -83,7 +84,7 @@ impl Framebuffer {
         scan(w, h, v, |x, y, a, b, cc| {
             let i = y as usize * width + x as usize;
             let z = a * v[0].z + b * v[1].z + cc * v[2].z;
-            if z < depth[i] {
+            if z + bias < depth[i] {
                 for k in 0..3 {
                     let under = rgb[3 * i + k] as f32;
                     rgb[3 * i + k] = (c[k] * al + under * (1.0 - al)).round().clamp(0.0, 255.0) as u8;
@@ -289,7 +290,7 @@ mod tests {
         // Opaque black square on the left half at depth 5.
         fb.triangle(&[sv(0.0, 0.0, 5.0, 0.0), sv(5.0, 0.0, 5.0, 0.0), sv(0.0, 10.0, 5.0, 0.0)], [0.0, 0.0, 1.0], 1);
         // A red half-transparent sheet behind it (depth 9) and the result.
-        fb.translucent_triangle(&full(9.0), [255.0, 0.0, 0.0], 0.5);
+        fb.translucent_triangle(&full(9.0), [255.0, 0.0, 0.0], 0.5, 0.0);
         assert_eq!(fb.image.get(1, 1), Some(Rgb::BLACK), "hidden behind the opaque triangle");
         assert_eq!(fb.image.get(8, 1), Some(Rgb([255, 128, 128])), "blended over the background");
     }

@@ -76,6 +76,11 @@ pub struct Scene {
     pub items: Vec<Item>,
     /// Optional caption strip above the tiles.
     pub title: Option<String>,
+    /// Colour key drawn as a line of swatches under the title (adds [`LEGEND_H`]); empty = none.
+    pub legend: Vec<([u8; 3], String)>,
+    /// Views in which mesh labels are drawn (empty = every view). Arrow and marker labels are
+    /// drawn in every view.
+    pub label_views: Vec<View>,
 }
 
 /// A distinct, print-friendly colour for the `i`-th part of a picture.
@@ -95,6 +100,8 @@ pub fn palette(i: usize) -> [u8; 3] {
 
 /// Height of the title strip drawn above the tiles when [`Scene::title`] is set.
 pub const TITLE_H: u32 = 24;
+/// Height of the legend line drawn under the title when [`Scene::legend`] is not empty.
+pub const LEGEND_H: u32 = 16;
 /// Smallest tile side accepted; smaller requests are enlarged to this.
 pub const MIN_TILE: u32 = 32;
 const HEADER_H: f64 = 20.0;
@@ -116,6 +123,8 @@ struct Prepared {
     label_at: Option<Point3<f64>>,
     /// Edges `(a, b, face, other face)` for translucent outlines (empty for opaque meshes).
     edges: Vec<(u32, u32, u32, u32)>,
+    /// Drawn last, over everything else (arrows: a diagram must show them even inside objects).
+    on_top: bool,
 }
 
 struct PreparedScene {
@@ -123,6 +132,7 @@ struct PreparedScene {
     markers: Vec<(Point3<f64>, [u8; 3], Option<String>)>,
     points: Vec<Point3<f64>>,
     title: Option<String>,
+    label_views: Vec<View>,
 }
 
 fn finite(p: &Point3<f64>) -> bool {
@@ -185,7 +195,7 @@ fn prepare_mesh(mesh: &Mesh, color: [u8; 3], alpha: f32, label: Option<String>) 
         })
         .collect();
     let edges = if alpha < 0.999 { edge_list(&m) } else { Vec::new() };
-    Prepared { vertices: m.vertices, triangles: m.triangles, face_n, corner_n, color, alpha, label, label_at: None, edges }
+    Prepared { vertices: m.vertices, triangles: m.triangles, face_n, corner_n, color, alpha, label, label_at: None, edges, on_top: false }
 }
 
 /// Undirected edges with their one or two faces (`u32::MAX` when there is no second face).
@@ -250,6 +260,7 @@ fn prepare(scene: &Scene) -> PreparedScene {
                 if let Some(d) = dir.try_normalize(1e-300) {
                     p.label_at = Some(from + d * len);
                 }
+                p.on_top = true;
                 if !p.triangles.is_empty() {
                     meshes.push(p);
                 }
@@ -265,7 +276,7 @@ fn prepare(scene: &Scene) -> PreparedScene {
         points.extend_from_slice(&m.vertices);
     }
     points.extend(markers.iter().map(|m| m.0));
-    PreparedScene { meshes, markers, points, title: scene.title.clone() }
+    PreparedScene { meshes, markers, points, title: scene.title.clone(), label_views: scene.label_views.clone() }
 }
 
 /// A bounding box over finite points (small helper for the arrow sizing).
@@ -292,6 +303,29 @@ fn to_f32(v: &Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
+/// Z-buffers the triangles of one opaque mesh (Gouraud shaded, two-sided) with object id `id`.
+fn draw_opaque(
+    fb: &mut Framebuffer,
+    m: &Prepared,
+    pr: &[(f32, f32, f32)],
+    id: u32,
+    back: &Vector3<f64>,
+    shade: &dyn Fn(&Vector3<f64>) -> f64,
+) {
+    let base = m.color.map(|c| c as f32);
+    for (t, tri) in m.triangles.iter().enumerate() {
+        let fnrm = m.face_n[t];
+        let s = if fnrm.dot(back) < 0.0 { -1.0 } else { 1.0 };
+        let mut sv = [ScreenVertex { x: 0.0, y: 0.0, z: 0.0, color: [0.0; 3] }; 3];
+        for k in 0..3 {
+            let (x, y, z) = pr[tri[k] as usize];
+            let l = shade(&(m.corner_n[t][k] * s)) as f32;
+            sv[k] = ScreenVertex { x, y, z, color: base.map(|c| c * l) };
+        }
+        fb.triangle(&sv, to_f32(&(fnrm * s)), id);
+    }
+}
+
 /// Renders one `w` x `h` tile of the prepared scene.
 fn render_tile(ps: &PreparedScene, view: View, w: u32, h: u32) -> Image {
     let (wf, hf) = (w as f64, h as f64);
@@ -313,26 +347,17 @@ fn render_tile(ps: &PreparedScene, view: View, w: u32, h: u32) -> Image {
                 (q.x as f32, q.y as f32, q.depth as f32)
             })
             .collect();
-        if m.alpha >= 0.999 {
-            let base = m.color.map(|c| c as f32);
-            for (t, tri) in m.triangles.iter().enumerate() {
-                let fnrm = m.face_n[t];
-                let s = if fnrm.dot(&back) < 0.0 { -1.0 } else { 1.0 };
-                let mut sv = [ScreenVertex { x: 0.0, y: 0.0, z: 0.0, color: [0.0; 3] }; 3];
-                for k in 0..3 {
-                    let (x, y, z) = pr[tri[k] as usize];
-                    let l = shade(&(m.corner_n[t][k] * s)) as f32;
-                    sv[k] = ScreenVertex { x, y, z, color: base.map(|c| c * l) };
-                }
-                fb.triangle(&sv, to_f32(&(fnrm * s)), mi as u32 + 1);
-            }
+        if m.alpha >= 0.999 && !m.on_top {
+            draw_opaque(&mut fb, m, &pr, mi as u32 + 1, &back, &shade);
         }
         projected.push(pr);
     }
     let depth_tol = (4.0 / cam.px_per_mm) as f32;
     fb.outline(depth_tol, OUTLINE_CREASE_DEG.to_radians().cos(), 0.42);
 
-    // Translucent pass: every translucent triangle of every mesh, back to front.
+    // Translucent pass: every translucent triangle of every mesh, back to front. Surfaces
+    // within `coincide` of the opaque ones (a holder hugging its object) do not veil them.
+    let coincide = (1.5 / cam.px_per_mm) as f32;
     let mut tris: Vec<(f32, usize, usize)> = Vec::new();
     for (mi, m) in ps.meshes.iter().enumerate() {
         if m.alpha < 0.999 {
@@ -355,7 +380,7 @@ fn render_tile(ps: &PreparedScene, view: View, w: u32, h: u32) -> Image {
             let (x, y, z) = pr[v as usize];
             ScreenVertex { x, y, z, color: [0.0; 3] }
         });
-        fb.translucent_triangle(&sv, m.color.map(|c| c as f32 * l), m.alpha);
+        fb.translucent_triangle(&sv, m.color.map(|c| c as f32 * l), m.alpha, coincide);
     }
     let cos_edge = (OUTLINE_CREASE_DEG as f64).to_radians().cos();
     for (mi, m) in ps.meshes.iter().enumerate() {
@@ -377,6 +402,22 @@ fn render_tile(ps: &PreparedScene, view: View, w: u32, h: u32) -> Image {
         }
     }
 
+    // Arrows over everything, outlined among themselves.
+    if ps.meshes.iter().any(|m| m.on_top) {
+        let mut top = Framebuffer::new(w, h, Rgb::BACKGROUND);
+        for (mi, m) in ps.meshes.iter().enumerate() {
+            if m.on_top {
+                draw_opaque(&mut top, m, &projected[mi], mi as u32 + 1, &back, &shade);
+            }
+        }
+        top.outline(depth_tol, OUTLINE_CREASE_DEG.to_radians().cos(), 0.42);
+        for (i, &id) in top.id.iter().enumerate() {
+            if id != super::raster::BACKGROUND_ID {
+                fb.image.rgb[3 * i..3 * i + 3].copy_from_slice(&top.image.rgb[3 * i..3 * i + 3]);
+            }
+        }
+    }
+
     // Markers, then labels, then the tile decorations.
     for (at, color, _) in &ps.markers {
         let q = cam.project(at);
@@ -384,8 +425,12 @@ fn render_tile(ps: &PreparedScene, view: View, w: u32, h: u32) -> Image {
     }
     let mut labels = LabelPlacer::default();
     labels.reserve(0, 0, text_width(view.name(), 2) + 12, HEADER_H as i64);
+    let mesh_labels = ps.label_views.is_empty() || ps.label_views.contains(&view);
     for (mi, m) in ps.meshes.iter().enumerate() {
         let Some(text) = &m.label else { continue };
+        if !mesh_labels && m.label_at.is_none() {
+            continue;
+        }
         let pr = &projected[mi];
         let ink = Rgb(m.color).scaled(0.5);
         let text = fit_text(text, 1, w as i64 - 4);
@@ -436,11 +481,30 @@ pub fn render_view(scene: &Scene, view: View, tile_px: (u32, u32)) -> Image {
 }
 
 /// The size [`render_views`] returns: `views.len()` tiles side by side (all four when `views` is
-/// empty), plus a [`TITLE_H`] strip on top when the scene has a title.
+/// empty), plus a [`TITLE_H`] strip on top when the scene has a title and a [`LEGEND_H`] line
+/// under it when it has a legend.
 pub fn views_size(scene: &Scene, views: &[View], tile_px: (u32, u32)) -> (u32, u32) {
     let n = if views.is_empty() { View::ALL.len() } else { views.len() } as u32;
     let (tw, th) = (tile_px.0.max(MIN_TILE), tile_px.1.max(MIN_TILE));
-    (n * tw, th + if scene.title.is_some() { TITLE_H } else { 0 })
+    (n * tw, th + if scene.title.is_some() { TITLE_H } else { 0 } + if scene.legend.is_empty() { 0 } else { LEGEND_H })
+}
+
+/// Draws `legend` as swatch + text pairs on one line starting at row `y` (what does not fit
+/// is shortened with `..`).
+fn draw_legend(img: &mut Image, y: i64, legend: &[([u8; 3], String)]) {
+    let mut x = 8i64;
+    let sw = 10i64;
+    for (color, text) in legend {
+        let room = img.width as i64 - x - sw - 12;
+        if room < 30 {
+            break;
+        }
+        img.fill_rect(x, y + 3, sw, sw, Rgb::INK);
+        img.fill_rect(x + 1, y + 4, sw - 2, sw - 2, Rgb(*color));
+        let t = fit_text(text, 1, room);
+        draw_text(img, x + sw + 4, y + 5, &t, 1, Rgb::INK);
+        x += sw + 4 + text_width(&t, 1) + 16;
+    }
 }
 
 /// Renders `scene` from each of `views` (all four when empty) into tiles of `tile_px` laid side
@@ -453,10 +517,14 @@ pub fn render_views(scene: &Scene, views: &[View], tile_px: (u32, u32)) -> Image
     let tiles: Vec<Image> = views.par_iter().map(|&v| render_tile(&ps, v, tw, th)).collect();
     let (w, h) = views_size(scene, &views, tile_px);
     let mut out = Image::new(w, h, Rgb::WHITE);
-    let top = if ps.title.is_some() { TITLE_H as i64 } else { 0 };
+    let mut top = if ps.title.is_some() { TITLE_H as i64 } else { 0 };
     if let Some(title) = &ps.title {
         let t = fit_text(title, 2, w as i64 - 12);
         draw_text(&mut out, 6, 5, &t, 2, Rgb::INK);
+    }
+    if !scene.legend.is_empty() {
+        draw_legend(&mut out, top, &scene.legend);
+        top += LEGEND_H as i64;
     }
     for (i, tile) in tiles.iter().enumerate() {
         let x = i as i64 * tw as i64;
@@ -479,7 +547,7 @@ mod tests {
         m.vertices.push(Point3::new(f64::NAN, 0.0, 0.0));
         let k = m.vertices.len() as u32 - 1;
         m.triangles.push([0, 1, k]);
-        let s = Scene { items: vec![Item::mesh(m, palette(0))], title: Some("bad".into()) };
+        let s = Scene { items: vec![Item::mesh(m, palette(0))], title: Some("bad".into()), ..Default::default() };
         let img = render_views(&s, &[View::Iso], (120, 100));
         assert_eq!((img.width, img.height), (120, 100 + TITLE_H));
         assert!(img.count_unlike(Rgb::BACKGROUND) > 2000);
