@@ -350,13 +350,20 @@ pub fn candidate_scene(scene: &Scene, entry: &CandidateEntry, connector: &Mesh, 
     }
 }
 
+/// `x` with at most 3 decimals and no trailing zeros (`8`, `2.5`, `0.125`).
+fn short_number(x: f64) -> String {
+    let s = format!("{x:.3}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
 /// One holder line for the gallery card, e.g. `light: snap_pipe_clamp (pipe_d 25.4, wall_t 3.1)`.
 fn holder_line(h: &serde_json::Value) -> String {
     let object = h["object"].as_str().unwrap_or("?");
     let kind = h["type"].as_str().unwrap_or("?");
     let mut s = format!("{object}: {kind}");
     if let Some(p) = h["params"].as_object() {
-        let ps: Vec<String> = p.iter().filter_map(|(k, v)| v.as_f64().map(|x| format!("{k} {x:.3}"))).collect();
+        let ps: Vec<String> = p.iter().filter_map(|(k, v)| v.as_f64().map(|x| format!("{k} {}", short_number(x)))).collect();
         if !ps.is_empty() {
             s += &format!(" ({})", ps.join(", "));
         }

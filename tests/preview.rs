@@ -332,6 +332,8 @@ fn index_html_is_self_contained_and_lists_every_candidate_with_its_numbers_and_c
         assert!(html.contains("prusa-slicer --export-gcode"), "{id}: slicing command");
     }
     assert!(html.contains("Free directions"));
+    // No trace of the staging folder connect writes into before moving it into place.
+    assert!(!html.contains(".autoconnect-"), "index.html names the staging folder");
 }
 
 #[test]
@@ -360,6 +362,9 @@ fn index_html_loads_in_headless_chromium_without_errors_and_shows_the_pictures()
 
     let r = browser.load(&c.out.join("index.html"), 1400).unwrap();
     assert!(r.problems.is_empty(), "index.html in Chromium:\n{}", r.problems.join("\n"));
+    // The page tells where it is (its folder, for the commands), wherever it was moved.
+    let here = std::fs::canonicalize(&c.out).unwrap().display().to_string();
+    assert!(r.text.contains(&format!("cd '{here}'")), "no 'cd {here}' on the page");
     let cands = candidates(c);
     assert_eq!(r.images.len(), cands.len(), "images on the page: {:?}", r.images);
     let shot = Image::decode_png(&r.screenshot).unwrap();
@@ -514,6 +519,8 @@ mod cdp {
         pub images: Vec<PageImage>,
         /// A PNG screenshot of the whole page.
         pub screenshot: Vec<u8>,
+        /// The page's visible text (`document.body.innerText`).
+        pub text: String,
     }
 
     pub struct Browser {
@@ -801,6 +808,8 @@ mod cdp {
                     h: i["h"].as_f64().unwrap_or(0.0),
                 })
                 .collect();
+            let v = self.call(s, "Runtime.evaluate", json!({"expression": "document.body.innerText", "returnByValue": true}))?;
+            let text = v["result"]["value"].as_str().unwrap_or("").to_string();
             let m = self.call(s, "Page.getLayoutMetrics", json!({}))?;
             let size = &m["cssContentSize"];
             let (cw, ch) = (size["width"].as_f64().unwrap_or(width as f64), size["height"].as_f64().unwrap_or(900.0));
@@ -811,7 +820,7 @@ mod cdp {
             )?;
             let screenshot = base64_decode(shot["data"].as_str().unwrap_or(""));
             self.call(None, "Target.closeTarget", json!({"targetId": target_id}))?;
-            Ok(Loaded { problems, images, screenshot })
+            Ok(Loaded { problems, images, screenshot, text })
         }
 
         /// Closes the browser (and kills it if it does not exit).

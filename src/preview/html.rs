@@ -182,7 +182,11 @@ pub fn index_html(page: &GalleryPage, folder: Option<&Path>) -> String {
         page.seed,
         page.candidates.len(),
         if page.candidates.len() == 1 { "" } else { "s" },
-        folder.map(|f| format!(" (<code>cd {}</code>)", e(&shell_quote(&f.display().to_string())))).unwrap_or_default()
+        match folder {
+            Some(f) => format!(" (<code>cd {}</code>)", e(&shell_quote(&f.display().to_string()))),
+            // Where the page is now, filled in when it is opened (the folder may have moved).
+            None => " (<code id=\"here\"></code>)".to_string(),
+        }
     );
     if !page.candidates.is_empty() {
         h.push_str("<table class=\"summary\">\n<tr><th>Candidate</th><th>Printed volume (mm³)</th><th>Mass (g)</th><th>Grip margin</th><th>Holdability</th><th>Rod radius (mm)</th></tr>\n");
@@ -210,7 +214,9 @@ pub fn index_html(page: &GalleryPage, folder: Option<&Path>) -> String {
     // Marks the page once loaded: how many pictures decoded, so a missing one is obvious (the
     // broken image itself is replaced by a notice by its `onerror` handler).
     h.push_str(
-        "<script>window.addEventListener('load',function(){var n=0;for(var i of document.images){if(i.complete&&i.naturalWidth>0)n++;}document.body.setAttribute('data-images-loaded',n);});</script>\n</body>\n</html>\n",
+        "<script>(function(){var c=document.getElementById('here');if(!c)return;var p=decodeURIComponent(location.pathname);\
+         p=p.substring(0,p.lastIndexOf('/'))||'/';c.textContent='cd \\''+p.replace(/'/g,\"'\\\\''\")+'\\'';})();</script>\n\
+         <script>window.addEventListener('load',function(){var n=0;for(var i of document.images){if(i.complete&&i.naturalWidth>0)n++;}document.body.setAttribute('data-images-loaded',n);});</script>\n</body>\n</html>\n",
     );
     h
 }
@@ -296,9 +302,9 @@ pub fn write_index_html(dir: &Path, page: &GalleryPage, force: bool) -> Result<P
             check_link(dir, &c.id, "mesh", m)?;
         }
     }
-    let abs = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+    // No absolute folder in the page: it is often written to a staging folder and moved.
     let path = dir.join("index.html");
-    crate::fsout::write_text(&path, &index_html(page, Some(&abs)), force)?;
+    crate::fsout::write_text(&path, &index_html(page, None), force)?;
     Ok(path)
 }
 
