@@ -471,24 +471,94 @@ pub fn report_slice(mesh: &Path) -> Option<slicer::SliceEstimate> {
     }
 }
 
-/// Benchmark rows for previews: the demo's candidates drawn again (`reps` times, median).
-pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> anyhow::Result<()> {
-    let job = crate::job::parse_job(crate::commands::DEMO_JOB, None)?;
-    let dir = tempfile::tempdir()?;
-    let out = dir.path().join("demo");
-    let mut job9 = job.clone();
-    job9.file.output.candidates = 9;
+/// A job with nine distinct candidates for the preview benchmark when the demo cannot run: a
+/// 0.3 kg can (66 mm) beside a 40 mm table leg, both cylinders.
+pub const BENCH_JOB: &str = r#"units = "mm"
+safety_factor = 5.0
+[output]
+candidates = 9
+seed = 1
+[[object]]
+name = "can"
+role = "held"
+mass_kg = 0.3
+center_of_mass = [0, 70, 10]
+shape = { type = "cylinder", point = [0, 70, 0], axis = [0, 0, 1], diameter = 66 }
+[[object]]
+name = "leg"
+role = "base"
+shape = { type = "cylinder", point = [0, 0, 0], axis = [0, 0, 1], diameter = 40 }
+"#;
+
+/// Runs `connect` (no previews) for the demo with nine candidates, or [`BENCH_JOB`] when the
+/// demo fails, into `out`; returns the job, its scene and the outcome.
+fn bench_connect(out: &Path) -> anyhow::Result<(Job, Scene, crate::pipeline::ConnectOutcome, &'static str)> {
     let opts = crate::pipeline::ConnectOptions {
-        out_dir: out.clone(),
+        out_dir: out.to_path_buf(),
         force: true,
         engine: Some(crate::render::Engine::Embedded),
         previews: false,
         progress: false,
     };
-    let outcome = crate::pipeline::connect(&job9, &opts)?;
-    let scene = crate::scene::build_scene(&job9)?;
+    let mut demo = crate::job::parse_job(crate::commands::DEMO_JOB, None)?;
+    demo.file.output.candidates = 9;
+    if let Ok(outcome) = crate::pipeline::connect(&demo, &opts) {
+        let scene = crate::scene::build_scene(&demo)?;
+        return Ok((demo, scene, outcome, "demo"));
+    }
+    let job = crate::job::parse_job(BENCH_JOB, None)?;
+    let outcome = crate::pipeline::connect(&job, &opts)?;
+    let scene = crate::scene::build_scene(&job)?;
+    Ok((job, scene, outcome, "can beside a table leg"))
+}
+
+/// Benchmark rows for previews: nine candidates' pictures, sheet and page drawn again (`reps`
+/// times, median).
+pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("out");
+    let (job, scene, outcome, name) = bench_connect(&out)?;
     let n = outcome.report.candidates.len();
-    let ms = crate::bench::time_ms(reps, || write_previews(&out, &scene, &outcome.report, &job9, &outcome.parts).expect("previews"));
-    row("previews (PNGs, sheet, index.html)", &format!("demo, {n} candidates"), ms, "< 1000 ms for 9");
+    let ms = crate::bench::time_ms(reps, || write_previews(&out, &scene, &outcome.report, &job, &outcome.parts).expect("previews"));
+    row("previews (PNGs, sheet, index.html)", &format!("{name}, {n} candidates"), ms, "< 1000 ms for 9");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Times `write_previews` for nine candidates (run with
+    /// `cargo test --release --lib pictures::tests::preview_bench -- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn preview_bench() {
+        let mut rows = Vec::new();
+        bench_rows(5, &mut |what, input, ms, goal| rows.push(format!("{what} [{input}]: {ms:.1} ms (goal {goal})"))).unwrap();
+        for r in &rows {
+            eprintln!("{r}");
+        }
+        assert_eq!(rows.len(), 1);
+    }
+
+    #[test]
+    fn short_numbers_have_no_trailing_zeros() {
+        assert_eq!(short_number(8.0), "8");
+        assert_eq!(short_number(2.5), "2.5");
+        assert_eq!(short_number(0.1234), "0.123");
+        assert_eq!(short_number(-0.0001), "0");
+    }
+
+    #[test]
+    fn touching_pieces_are_separate_components_only_when_they_share_no_vertex() {
+        let a = crate::preview::primitives::cuboid(&Point3::origin(), &Point3::new(1.0, 1.0, 1.0));
+        let b = crate::preview::primitives::cuboid(&Point3::new(3.0, 0.0, 0.0), &Point3::new(4.0, 1.0, 1.0));
+        let mut m = a.clone();
+        let off = m.vertices.len() as u32;
+        m.vertices.extend(b.vertices.iter().copied());
+        m.triangles.extend(b.triangles.iter().map(|t| t.map(|v| v + off)));
+        let c = components(&m);
+        assert_eq!(c.len(), 2);
+        assert_eq!(c[0].len() + c[1].len(), m.triangles.len());
+    }
 }
