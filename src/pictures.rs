@@ -539,6 +539,34 @@ mod tests {
             eprintln!("{r}");
         }
         assert_eq!(rows.len(), 1);
+        // Where the time goes, summed over the candidates (one thread).
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let (_, scene, outcome, _) = bench_connect(&out).unwrap();
+        let mut t = [0.0f64; 5];
+        let mut images = Vec::new();
+        for (i, e) in outcome.report.candidates.iter().enumerate() {
+            let c0 = std::time::Instant::now();
+            let connector = connector_mesh(&out, e).unwrap();
+            let c1 = std::time::Instant::now();
+            let sc = candidate_scene(&scene, e, &connector, &outcome.parts[i]);
+            let c2 = std::time::Instant::now();
+            let img = render_views(&sc, &VIEWS, TILE_PX);
+            let c3 = std::time::Instant::now();
+            std::hint::black_box(img.encode_png());
+            let c4 = std::time::Instant::now();
+            for (k, (a, b)) in [(c0, c1), (c1, c2), (c2, c3), (c3, c4)].iter().enumerate() {
+                t[k] += (*b - *a).as_secs_f64() * 1000.0;
+            }
+            images.push((e.id.clone(), img));
+        }
+        let c0 = std::time::Instant::now();
+        std::hint::black_box(contact_sheet(&images, SHEET_COLUMNS).encode_png());
+        t[4] = c0.elapsed().as_secs_f64() * 1000.0;
+        eprintln!(
+            "serial: load meshes {:.0} ms, split/scene {:.0} ms, rasterise {:.0} ms, encode PNGs {:.0} ms, sheet {:.0} ms",
+            t[0], t[1], t[2], t[3], t[4]
+        );
     }
 
     #[test]
