@@ -3,8 +3,9 @@
 //! protocol: no console errors, no failed or network requests, the pictures on screen), and
 //! `pick` (the print-ready mesh equals the assembly's render; PrusaSlicer's estimate).
 
+use crate::common;
 use autoconnect::mesh::{check, io};
-use autoconnect::pictures::{BASE_HOLDER_COLOR, COM_COLOR, FREE_COLOR, GRAVITY_COLOR, HOLDER_COLOR, ROD_COLOR, SHEET_COLUMNS, TILE_PX, VIEWS};
+use autoconnect::pictures::{SHELL_COLOR, BASE_HOLDER_COLOR, COM_COLOR, FREE_COLOR, GRAVITY_COLOR, HOLDER_COLOR, ROD_COLOR, SHEET_COLUMNS, TILE_PX, VIEWS};
 use autoconnect::pipeline::{self, ConnectOptions};
 use autoconnect::preview::sheet::CAPTION_H;
 use autoconnect::preview::{Image, Rgb};
@@ -291,6 +292,57 @@ fn every_candidate_gets_a_picture_with_grey_objects_and_a_coloured_connector() {
         }
         assert_eq!(&cell, pic, "gallery cell {k} is not candidate {}'s picture", k + 1);
     }
+}
+
+/// Runs the binary on `args` (in `dir`) and returns its stderr; panics when it fails.
+fn run_cli(dir: &Path, args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_autoconnect")).current_dir(dir).args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "autoconnect {args:?}: {err}");
+    err
+}
+
+#[test]
+fn the_demo_writes_pictures_gallery_and_page_for_every_candidate() {
+    let d = tempfile::tempdir().unwrap();
+    run_cli(d.path(), &["demo", "--out", "demo"]);
+    let out = d.path().join("demo");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let cands = report["candidates"].as_array().unwrap();
+    assert!(!cands.is_empty());
+    for c in cands {
+        let id = c["id"].as_str().unwrap();
+        let img = load_png(&out.join(id).join("preview.png"));
+        assert_eq!((img.width, img.height), picture_size(), "{id}");
+        assert_not_blank(&img, id);
+        assert!(count_hue(&img, HOLDER_COLOR, None) > 1000 && count_hue(&img, BASE_HOLDER_COLOR, None) > 1000, "{id}: holders");
+    }
+    assert!(load_png(&out.join("gallery.png")).width > picture_size().0);
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert_eq!(html.matches("<article class=\"card\"").count(), cands.len());
+}
+
+#[test]
+fn a_printed_object_is_drawn_in_the_shell_colour_and_not_as_a_grey_ghost() {
+    let d = tempfile::tempdir().unwrap();
+    let job = common::shared().join("jobs/bunny-window.toml");
+    run_cli(d.path(), &["connect", job.to_str().unwrap(), "--out", "bunny", "-q"]);
+    let img = load_png(&d.path().join("bunny/c01/preview.png"));
+    assert_eq!((img.width, img.height), picture_size());
+    let (shell, cup, rod) = (count_hue(&img, SHELL_COLOR, None), count_hue(&img, BASE_HOLDER_COLOR, None), count_hue(&img, ROD_COLOR, None));
+    assert!(shell > 3000, "printed bunny: {shell} shell-coloured pixels");
+    assert!(cup > 3000, "suction cup: {cup} pixels");
+    assert!(rod > 300, "rod: {rod} pixels");
+    // The printed bunny is not veiled by its own grey ghost: its pixels are clean shades of blue.
+    let veiled = img
+        .rgb
+        .chunks_exact(3)
+        .filter(|p| {
+            let (h, s, v) = hsv([p[0], p[1], p[2]]);
+            (200.0..230.0).contains(&h) && (0.1..0.3).contains(&s) && v > 0.3
+        })
+        .count();
+    assert!(veiled * 4 < shell, "{veiled} greyish-blue pixels against {shell} blue ones");
 }
 
 #[test]
