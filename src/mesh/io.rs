@@ -229,10 +229,7 @@ fn check_binary_stl_size(path: &Path, bytes: &[u8]) -> Result<(), MeshError> {
 /// Our own STL reader, binary or ASCII (used to locate errors). A binary file must hold
 /// `84 + 50 * n` bytes.
 pub fn scan_stl(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
-    let looks_ascii = bytes.starts_with(b"solid") && {
-        let head = &bytes[..bytes.len().min(1000)];
-        head.windows(5).any(|w| w == b"facet") || bytes.len() < 84
-    };
+    let looks_ascii = looks_like_ascii_stl(bytes);
     let mut m = Mesh::default();
     if looks_ascii {
         let text = std::str::from_utf8(bytes).map_err(|_| perr(path, 0, "ASCII STL is not valid text"))?;
@@ -269,24 +266,8 @@ pub fn scan_stl(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
             return Err(MeshError::Truncated { path: path.to_path_buf(), detail: "file ends inside a facet".into() });
         }
     } else {
-        if bytes.len() < 84 {
-            return Err(MeshError::Truncated {
-                path: path.to_path_buf(),
-                detail: format!("binary STL needs an 84-byte header, file has {} bytes", bytes.len()),
-            });
-        }
+        check_binary_stl_size(path, bytes)?;
         let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
-        let want = 84 + 50 * n;
-        if bytes.len() < want {
-            return Err(MeshError::Truncated {
-                path: path.to_path_buf(),
-                detail: format!(
-                    "header says {n} triangles ({want} bytes) but the file has {} bytes ({} whole triangles)",
-                    bytes.len(),
-                    (bytes.len() - 84) / 50
-                ),
-            });
-        }
         let f = |o: usize| f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as f64;
         for t in 0..n {
             let o = 84 + 50 * t + 12;
