@@ -56,6 +56,11 @@ fn cross_check_with_openscad(job: &str) {
         assert!(c["volume_measured"].as_bool().unwrap());
         let err = (rep.volume - ours).abs() / ours;
         assert!(err < 0.005, "{job} {}: OpenSCAD {:.1} vs report {:.1} mm^3 ({:.2}%)", c["id"], rep.volume, ours, err * 100.0);
+        // The embedded engine's connector has the same bounding box within 0.05 mm.
+        let embedded = autoconnect::mesh::io::load(&rel(&out, &c["files"]["stl"])).unwrap();
+        let (a, b) = (mesh.bbox(), embedded.bbox());
+        let gap = (a.min - b.min).abs().max().max((a.max - b.max).abs().max());
+        assert!(gap < 0.05, "{job} {}: bounding boxes differ by {gap:.4} mm", c["id"]);
         // Each holder's analytic volume V(x), the optimiser's objective, matches the module
         // rendered alone by OpenSCAD within 3%.
         for h in c["holders"].as_array().unwrap() {
