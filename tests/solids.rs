@@ -2,7 +2,8 @@
 //! split into removable parts with snap-fits).
 
 use crate::common;
-use autoconnect::freeform::thicken::{solidify, ShellSolidOptions};
+use autoconnect::freeform::split::{default_split_planes, split_solid, SplitOptions, SplitPlane};
+use autoconnect::freeform::thicken::{solidify, ShellSolidOptions, SolidError};
 use autoconnect::freeform::verify::{clearance_report, escape_distance, slides_out};
 use autoconnect::manifold::Solid;
 use autoconnect::mesh::{check, io, Mesh};
@@ -142,154 +143,102 @@ fn the_lower_half_of_a_real_mug_thickens_into_a_watertight_shell_that_keeps_clea
     assert!(v > 0.6 * area * opts.thickness_mm && v < 1.5 * area * opts.thickness_mm, "volume {v:.0} for patch area {area:.0}");
 }
 
-#[test]
-#[ignore]
-fn debug_inspect() {
-    let a = 20.0;
-    let cube = cube(a);
-    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
-    let opts = ShellSolidOptions::default();
-    let solid = solidify(&cube, &cup, &opts).unwrap();
-    let b = solid.bbox();
-    eprintln!("cup vol {:.0} bbox {:?}", solid.volume(), b);
-    let hi = solid.vertices.iter().filter(|p| p.z > 10.0 && p.x.abs() < 10.0 && p.y.abs() < 10.0).count();
-    eprintln!("above top inside footprint: {hi}");
-    for zc in [9.0, 10.0, 10.5, 11.0, 11.5, 12.0, 12.5, 13.0] {
-        let n = solid.vertices.iter().filter(|p| p.z > zc).count();
-        eprintln!("z > {zc}: {n}");
+
+/// A shell wrapping the whole object, thickened.
+fn full_wrap(m: &Mesh) -> Mesh {
+    let all: Vec<usize> = (0..m.triangles.len()).collect();
+    solidify(m, &all, &ShellSolidOptions::default()).unwrap()
+}
+
+fn check_parts(object: &Mesh, solid: &Mesh, planes: &[SplitPlane]) -> Vec<autoconnect::freeform::split::ShellPart> {
+    let opts = SplitOptions::default();
+    let parts = split_solid(object, solid, planes, &opts).unwrap();
+    assert_eq!(parts.len(), 2);
+    for (k, p) in parts.iter().enumerate() {
+        printable(&p.mesh);
+        let rep = clearance_report(object, &p.mesh);
+        assert!(rep.ok(opts.clearance_mm), "part {k}: {rep:?}");
+        // Comes off along its removal direction: the object moves the other way relative to it.
+        let back = -p.removal;
+        assert!(slides_out(object, &p.mesh, &back, escape_distance(object, &p.mesh, &back)), "part {k}");
     }
-    // Volume above z=10: clip with manifold
-    let s = Solid::from_mesh(&solid).unwrap();
-    let (up, down) = s.split_by_plane([0.0, 0.0, 1.0], 10.0).unwrap();
-    eprintln!("vol above 10: {:.1}, below {:.1}", up.volume(), down.volume());
-    let (up, _) = s.split_by_plane([0.0, 0.0, -1.0], 10.0).unwrap();
-    let (l, _) = up.split_by_plane([0.0, 0.0, 1.0], -10.0).unwrap();
-    eprintln!("vol between -10 and 10: {:.1} (expect faces 4*400*3 = 4800 + 4 vert edges 641)", l.volume());
-    let (bot, _) = s.split_by_plane([0.0, 0.0, -1.0], -10.0).unwrap();
-    eprintln!("vol below -10: {:.1} (expect 1200 + 641 + 68.6)", bot.volume());
-    let rep = clearance_report(&cube, &solid);
-    eprintln!("{rep:?}");
-    let lid = select(&cube, |t| cube.normal(t).z > -0.5);
-    let solid = solidify(&cube, &lid, &ShellSolidOptions::default()).unwrap();
-    let up = Vector3::z();
-    eprintln!("lid vol {:.0} bbox {:?}", solid.volume(), solid.bbox());
-    eprintln!("up {} down {}", slides_out(&cube, &solid, &up, escape_distance(&cube, &solid, &up)), slides_out(&cube, &solid, &-up, escape_distance(&cube, &solid, &-up)));
-    let mug = mug();
-    let r = check::inspect(&mug);
-    eprintln!("mug {r:?} bbox {:?}", mug.bbox());
+    // The parts do not overlap each other.
+    let (a, b) = (Solid::from_mesh(&parts[0].mesh).unwrap(), Solid::from_mesh(&parts[1].mesh).unwrap());
+    let overlap = a.intersection(&b).unwrap().volume();
+    assert!(overlap < 1e-3 * solid.volume(), "parts overlap by {overlap} mm^3");
+    // Snap-fits exist: the parts differ from the plain cut halves by their features (arms added
+    // on part 0, slots cut from part 1), and part 0 reaches across the plane.
+    let plain = SplitOptions { snap_fits: false, ..SplitOptions::default() };
+    let halves = split_solid(object, solid, planes, &plain).unwrap();
+    let (v0, h0) = (parts[0].mesh.volume(), halves[0].mesh.volume());
+    let (v1, h1) = (parts[1].mesh.volume(), halves[1].mesh.volume());
+    eprintln!("parts {v0:.0} + {v1:.0} mm^3 with snap-fits, {h0:.0} + {h1:.0} plain; solid {:.0}", solid.volume());
+    assert!(v0 > h0 + 10.0, "no arms added: {v0} vs {h0}");
+    assert!(v1 < h1 - 5.0, "no slots cut: {v1} vs {h1}");
+    assert!(v0 + v1 > h0 + h1, "the union with snap-fits should be larger than the plain cut");
+    parts
 }
 
 #[test]
-#[ignore]
-fn debug_values() {
-    let cube = cube(20.0);
-    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
-    let vals = autoconnect::freeform::thicken::debug_region(&cube, &cup, &ShellSolidOptions::default());
-    let mut edge: Vec<_> = vals.iter().filter(|(p, _)| (p.z - 10.0).abs() < 1e-9 && (p.x - 10.0).abs() < 1e-9).collect();
-    edge.sort_by(|a, b| a.0.y.partial_cmp(&b.0.y).unwrap());
-    for (p, v) in &edge { eprintln!("edge y {:.2} g {:.3}", p.y, v); }
-    let mut line: Vec<_> = vals.iter().filter(|(p, _)| (p.y).abs() < 0.8 && ((p.z - 10.0).abs() < 1e-9 || (p.x - 10.0).abs() < 1e-9)).collect();
-    line.sort_by(|a, b| (a.0.x - a.0.z).partial_cmp(&(b.0.x - b.0.z)).unwrap());
-    for (p, v) in &line { eprintln!("line {:.2} {:.2} {:.2} g {:.3}", p.x, p.y, p.z, v); }
-    eprintln!("n {}", vals.len());
-}
-
-#[test]
-#[ignore]
-fn debug_top() {
-    let cube = cube(20.0);
-    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
-    let vals = autoconnect::freeform::thicken::debug_region(&cube, &cup, &ShellSolidOptions::default());
-    let top: Vec<_> = vals.iter().filter(|(p, _)| (p.z - 10.0).abs() < 1e-9).collect();
-    eprintln!("top vertices {}", top.len());
-    for (p, v) in top.iter().filter(|(p, _)| p.x.abs() < 9.99 && p.y.abs() < 9.99) { eprintln!("{:.2} {:.2} g {:.2}", p.x, p.y, v); }
-}
-
-#[test]
-#[ignore]
-fn debug_over() {
-    let cube = cube(20.0);
-    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
-    let solid = solidify(&cube, &cup, &ShellSolidOptions::default()).unwrap();
-    let mut over: Vec<_> = solid.vertices.iter().filter(|p| p.z > 10.0 && p.x.abs() < 10.0 && p.y.abs() < 10.0).map(|p| (10.0 - p.x.abs().max(p.y.abs()), p)).collect();
-    over.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
-    for (d, p) in over.iter().take(30) { eprintln!("inset {:.2} at {:.2} {:.2} {:.2}", d, p.x, p.y, p.z); }
-    // slice at y = 0: vertices near the plane
-    let mut sl: Vec<_> = solid.vertices.iter().filter(|p| p.y.abs() < 0.3 && p.x > 5.0 && p.z > 5.0).collect();
-    sl.sort_by(|a, b| a.z.partial_cmp(&b.z).unwrap());
-    for p in sl { eprintln!("slice {:.2} {:.2} {:.2}", p.x, p.y, p.z); }
-}
-
-#[test]
-#[ignore]
-fn debug_gvals() {
-    let cube = cube(20.0);
-    let cup = select(&cube, |t| cube.normal(t).z < 0.5);
-    let pts: Vec<_> = [(10.13, 13.2), (11.15, 12.62), (12.0, 12.0), (12.95, 10.92), (9.0, 11.7), (10.5, 11.0)].iter().map(|&(x, z)| nalgebra::Point3::new(x, 0.0, z)).collect();
-    let g = autoconnect::freeform::thicken::debug_g(&cube, &cup, &ShellSolidOptions::default(), &pts);
-    for (p, v) in pts.iter().zip(g) { eprintln!("{:.2} {:.2}: {:?}", p.x, p.z, v); }
-}
-
-#[test]
-#[ignore]
-fn debug_mug() {
-    use autoconnect::freeform::bvh::TriangleBvh;
-    let mug = mug();
-    let b = mug.bbox();
-    let zmid = b.center().z;
-    let patch = select(&mug, |t| mug.barycentre(t).z < zmid && mug.normal(t).z < 0.2);
-    let opts = ShellSolidOptions::default();
-    let solid = solidify(&mug, &patch, &opts).unwrap();
-    let ob = TriangleBvh::with_robust_signs(&mug);
-    eprintln!("unreliable {}", ob.unreliable_count());
-    let sb = TriangleBvh::new(&solid);
-    for p in &solid.vertices { let d = ob.signed_distance(p, 10.0).unwrap_or(10.0); if d < 0.1 { let n = ob.nearest(p, 10.0).unwrap(); eprintln!("solid v d {d:.3} at {:.2} {:.2} {:.2} w {} tri {}", p.x, p.y, p.z, ob.winding(p), n.triangle); } }
-    for p in &mug.vertices { if sb.contains(p) { let n = sb.nearest(p, 10.0).unwrap(); eprintln!("mug v inside solid at {:.2} {:.2} {:.2}, mug winding {} depth {:.3}", p.x, p.y, p.z, ob.winding(p), n.distance); } }
-    let mut cnt = 0;
-    for t in 0..solid.triangles.len() { if ob.hits_swept_triangle(&solid.corners(t), &Vector3::zeros()) { cnt += 1; if cnt < 20 { let c = solid.barycentre(t); eprintln!("tri hit at {:.2} {:.2} {:.2} d {:?}", c.x, c.y, c.z, ob.signed_distance(&c, 10.0)); } } }
-    eprintln!("{cnt} solid triangles hit the mug");
-}
-
-#[test]
-#[ignore]
-fn debug_mug_selfx() {
-    use autoconnect::freeform::bvh::TriangleBvh;
-    let mug = mug();
-    let ob = TriangleBvh::new(&mug);
-    let mut hits = Vec::new();
-    for t in 0..mug.triangles.len() {
-        let c = mug.corners(t);
-        let m = mug.barycentre(t);
-        let r = c.iter().map(|p| (p - m).norm()).fold(0.0, f64::max);
-        let mut cand = Vec::new();
-        ob.for_each_within(&m, r + 1e-9, |u, _, _| {
-            let shares = mug.triangles[u].iter().any(|a| mug.triangles[t].iter().any(|b| mug.vertices[*a as usize] == mug.vertices[*b as usize]));
-            if !shares { cand.push(u); }
-        });
-        if cand.is_empty() { continue; }
-        let sub = mug.submesh(&cand);
-        if TriangleBvh::new(&sub).hits_swept_triangle(&c, &Vector3::zeros()) { hits.push(t); }
+fn a_fully_wrapped_cube_splits_into_two_halves_with_snap_fits_that_each_come_off() {
+    let cube = cube(30.0);
+    let solid = full_wrap(&cube);
+    printable(&solid);
+    // Wrapped fully, the cube cannot leave.
+    for d in [Vector3::x(), Vector3::y(), Vector3::z(), -Vector3::z()] {
+        assert!(!slides_out(&cube, &solid, &d, escape_distance(&cube, &solid, &d)));
     }
-    eprintln!("{} self-intersecting triangles", hits.len());
-    for &t in hits.iter().take(40) { eprintln!("  {t} at {:?}", mug.barycentre(t).coords.as_slice()); }
+    let planes = default_split_planes(&cube);
+    assert!(!planes.is_empty());
+    let parts = check_parts(&cube, &solid, &planes);
+    // The halves come off in opposite directions.
+    assert!(parts[0].removal.dot(&parts[1].removal) < 0.0);
+}
+
+#[test]
+fn a_fully_wrapped_sphere_splits_at_its_equator() {
+    let s = sphere(15.0);
+    let solid = full_wrap(&s);
+    let plane = SplitPlane { point: nalgebra::Point3::origin(), normal: Vector3::z() };
+    let parts = check_parts(&s, &solid, &[plane]);
+    assert!((parts[0].removal - Vector3::z()).norm() < 1e-9, "{:?}", parts[0].removal);
+}
+
+#[test]
+fn a_plane_that_leaves_a_part_locked_on_the_object_gives_a_clear_error() {
+    let s = sphere(15.0);
+    let solid = full_wrap(&s);
+    // Far off-centre cut: the big part wraps past the equator and cannot come off.
+    let plane = SplitPlane { point: nalgebra::Point3::new(0.0, 0.0, 10.0), normal: Vector3::z() };
+    let missing = SplitPlane { point: nalgebra::Point3::new(0.0, 0.0, 100.0), normal: Vector3::z() };
+    let e = split_solid(&s, &solid, &[plane, missing], &SplitOptions::default()).unwrap_err();
+    assert!(matches!(e, SolidError::NoSplitPlane { tried: 2, .. }), "{e}");
+    let msg = e.to_string();
+    assert!(msg.contains("part 1 cannot come off") && msg.contains("misses the solid"), "{msg}");
+    let zero = SplitPlane { point: nalgebra::Point3::origin(), normal: Vector3::zeros() };
+    assert!(matches!(split_solid(&s, &solid, &[zero], &SplitOptions::default()), Err(SolidError::BadPlane(_))));
 }
 
 #[test]
 #[ignore]
-fn debug_mug_spot() {
-    use autoconnect::freeform::bvh::TriangleBvh;
-    let mug = mug();
-    let ob = TriangleBvh::with_robust_signs(&mug);
-    for c in [nalgebra::Point3::new(47.24, -7.51, -19.57), nalgebra::Point3::new(-40.2, 14.5, -35.3), nalgebra::Point3::new(17.80, -24.44, -37.79)] {
-        eprintln!("around {c:?}");
-        let mut list = Vec::new();
-        ob.for_each_within(&c, 3.0, |t, _, d2| list.push((d2.sqrt(), t)));
-        list.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
-        for (d, t) in list.iter().take(14) { let n = mug.normal(*t); eprintln!("  t {t} d {d:.2} area {:.2} n {:.2} {:.2} {:.2} bc {:?}", mug.triangle_area(*t), n.x, n.y, n.z, mug.barycentre(*t).coords.as_slice()); }
-        // Probe along the axes: signed distance profile
-        for dir in [Vector3::x(), Vector3::y(), Vector3::z()] {
-            let prof: Vec<String> = (-8..=8).map(|i| { let p = c + dir * (i as f64 * 0.5); format!("{:.1}", ob.signed_distance(&p, 20.0).unwrap_or(99.0)) }).collect();
-            eprintln!("  profile {:?}: {}", dir.as_slice(), prof.join(" "));
-        }
-    }
+fn debug_split_side() {
+    let s = Solid::sphere(15.0, 48).unwrap();
+    let (a, b) = s.split_by_plane([0.0, 0.0, 1.0], 10.0).unwrap();
+    eprintln!("first vol {:.0} bbox {:?}; second vol {:.0}", a.volume(), a.bounds(), b.volume());
+}
+
+#[test]
+#[ignore]
+fn debug_split_slide() {
+    let s = sphere(15.0);
+    let solid = full_wrap(&s);
+    let w = Solid::from_mesh(&solid).unwrap();
+    let (a, _b) = w.split_by_plane([0.0, 0.0, 1.0], 10.0).unwrap();
+    let am = a.to_mesh();
+    eprintln!("cap bbox {:?} vol {:.0} {:?}", am.bbox(), am.volume(), check::inspect(&am).problems());
+    let d = -Vector3::z();
+    eprintln!("esc {} slides {}", escape_distance(&s, &am, &d), slides_out(&s, &am, &d, escape_distance(&s, &am, &d)));
+    eprintln!("slides 0: {}", slides_out(&s, &am, &d, 0.0));
+    eprintln!("slides 0.5: {}", slides_out(&s, &am, &d, 0.5));
+    eprintln!("{:?}", clearance_report(&s, &am));
 }

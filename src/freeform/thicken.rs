@@ -381,13 +381,7 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
             fine = fine.max(0.1 * opts.resolution_mm);
             fine *= 0.5;
         }
-        let mut parts: Vec<Solid> = solid.decompose();
-        let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
-        parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
-        let mut mesh = Mesh::default();
-        for p in &parts {
-            mesh.append(&p.to_mesh());
-        }
+        let mut mesh = drop_crumbs(&solid);
         if mesh.is_empty() {
             return Err(SolidError::Vanished { smoothing: opts.smoothing });
         }
@@ -424,6 +418,30 @@ pub fn debug_g(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions, pts: &[
         let n = bvh.nearest(p, 100.0).unwrap();
         (region.at(n.triangle, &n.bary), region.in_space(&bvh, p, &n, &first_corners))
     }).collect()
+}
+
+/// The solid without its crumbs: connected components whose volume is under 2 % of the largest
+/// are dropped. Cavities (components of negative volume, the inner surface of a shell that wraps
+/// the object fully) are kept when they lie within a kept component's bounds.
+fn drop_crumbs(solid: &Solid) -> Mesh {
+    let parts: Vec<Solid> = solid.decompose();
+    let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
+    let kept: Vec<&Solid> = parts.iter().filter(|s| s.volume() > 0.0 && s.volume() >= 0.02 * biggest).collect();
+    let mut mesh = Mesh::default();
+    for p in &kept {
+        mesh.append(&p.to_mesh());
+    }
+    for c in parts.iter().filter(|s| s.volume() < 0.0) {
+        let b = c.bounds();
+        let inside = kept.iter().any(|k| {
+            let kb = k.bounds();
+            (0..3).all(|i| kb.min[i] <= b.min[i] && b.max[i] <= kb.max[i])
+        });
+        if inside {
+            mesh.append(&c.to_mesh());
+        }
+    }
+    mesh
 }
 
 /// Separates distinct vertices that sit at exactly the same position (sheets the mesher pinched
