@@ -219,26 +219,3 @@ fn a_plane_that_leaves_a_part_locked_on_the_object_gives_a_clear_error() {
     assert!(matches!(split_solid(&s, &solid, &[zero], &SplitOptions::default()), Err(SolidError::BadPlane(_))));
 }
 
-#[test]
-#[ignore]
-fn debug_split_side() {
-    let s = Solid::sphere(15.0, 48).unwrap();
-    let (a, b) = s.split_by_plane([0.0, 0.0, 1.0], 10.0).unwrap();
-    eprintln!("first vol {:.0} bbox {:?}; second vol {:.0}", a.volume(), a.bounds(), b.volume());
-}
-
-#[test]
-#[ignore]
-fn debug_split_slide() {
-    let s = sphere(15.0);
-    let solid = full_wrap(&s);
-    let w = Solid::from_mesh(&solid).unwrap();
-    let (a, _b) = w.split_by_plane([0.0, 0.0, 1.0], 10.0).unwrap();
-    let am = a.to_mesh();
-    eprintln!("cap bbox {:?} vol {:.0} {:?}", am.bbox(), am.volume(), check::inspect(&am).problems());
-    let d = -Vector3::z();
-    eprintln!("esc {} slides {}", escape_distance(&s, &am, &d), slides_out(&s, &am, &d, escape_distance(&s, &am, &d)));
-    eprintln!("slides 0: {}", slides_out(&s, &am, &d, 0.0));
-    eprintln!("slides 0.5: {}", slides_out(&s, &am, &d, 0.5));
-    eprintln!("{:?}", clearance_report(&s, &am));
-}

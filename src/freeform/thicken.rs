@@ -395,34 +395,10 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
     Err(SolidError::NotPrintable(last))
 }
 
-#[doc(hidden)]
-/// Debug: the refined surface's welded vertices and region values.
-pub fn debug_region(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Vec<(Point3<f64>, f64)> {
-    let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
-    let r = refine_near_boundary(object, shell, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
-    let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
-    let region = SurfaceRegion::new(&r.mesh, &patch, opts.smoothing);
-    region.positions.iter().copied().zip(region.values.iter().copied()).collect()
-}
-
-#[doc(hidden)]
-/// Debug: nearest-point and blended region values at points.
-pub fn debug_g(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions, pts: &[Point3<f64>]) -> Vec<(f64, f64)> {
-    let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
-    let r = refine_near_boundary(object, shell, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
-    let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
-    let region = SurfaceRegion::new(&r.mesh, &patch, opts.smoothing);
-    let bvh = TriangleBvh::new(&r.mesh);
-    let first_corners: Vec<Point3<f64>> = r.mesh.triangles.iter().map(|t| r.mesh.vertices[t[0] as usize]).collect();
-    pts.iter().map(|p| {
-        let n = bvh.nearest(p, 100.0).unwrap();
-        (region.at(n.triangle, &n.bary), region.in_space(&bvh, p, &n, &first_corners))
-    }).collect()
-}
-
 /// The solid without its crumbs: connected components whose volume is under 2 % of the largest
 /// are dropped. Cavities (components of negative volume, the inner surface of a shell that wraps
-/// the object fully) are kept when they lie within a kept component's bounds.
+/// the object fully) are kept when they are not crumbs themselves and lie within a kept
+/// component's bounds.
 fn drop_crumbs(solid: &Solid) -> Mesh {
     let parts: Vec<Solid> = solid.decompose();
     let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
@@ -431,7 +407,7 @@ fn drop_crumbs(solid: &Solid) -> Mesh {
     for p in &kept {
         mesh.append(&p.to_mesh());
     }
-    for c in parts.iter().filter(|s| s.volume() < 0.0) {
+    for c in parts.iter().filter(|s| s.volume() < 0.0 && -s.volume() >= 0.02 * biggest) {
         let b = c.bounds();
         let inside = kept.iter().any(|k| {
             let kb = k.bounds();
