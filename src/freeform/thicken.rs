@@ -123,8 +123,6 @@ pub(crate) struct SurfaceRegion {
     corner_ids: Vec<[u32; 3]>,
     /// Value per welded vertex.
     values: Vec<f64>,
-    /// Position of every welded vertex.
-    positions: Vec<Point3<f64>>,
     /// Per triangle: value at its first corner and in-plane gradient (length at most 2).
     linear: Vec<(f64, Vector3<f64>)>,
     /// Per triangle: area.
@@ -247,7 +245,7 @@ impl SurfaceRegion {
             linear.push((f[0], grad));
             areas.push(0.5 * a2);
         }
-        SurfaceRegion { corner_ids, values, positions: pos, linear, areas }
+        SurfaceRegion { corner_ids, values, linear, areas }
     }
 
     /// The region value at a point `p` off the surface, `nearest` being its nearest surface point:
@@ -348,8 +346,11 @@ fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Res
 
 /// Thickens the shell `shell_triangles` (indices into `object.triangles`) into a watertight
 /// solid lying between `clearance_mm` and `clearance_mm + thickness_mm` from the object's
-/// surface over the smoothed patch. `object` should be closed and outward-oriented (the inside
-/// test uses its pseudo-normals). Components smaller than 2 % of the largest are dropped.
+/// surface over the smoothed patch (which never extends past the chosen triangles). `object`
+/// should be closed and outward-oriented; where it crosses itself (scans) the inside test counts
+/// windings. Places the grid could not resolve are carved clear ([`super::keepout`]) and vertices
+/// short of the clearance pushed out onto it. Components smaller than 2 % of the largest are
+/// dropped; the cavity of a shell wrapping the object fully is kept.
 pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
     check_inputs(object, shell_triangles, opts)?;
     let (surface, patch) = if opts.smoothing > 0.0 {
