@@ -123,8 +123,6 @@ pub(crate) struct SurfaceRegion {
     corner_ids: Vec<[u32; 3]>,
     /// Value per welded vertex.
     values: Vec<f64>,
-    /// Position of every welded vertex.
-    positions: Vec<Point3<f64>>,
     /// Per triangle: value at its first corner and in-plane gradient (length at most 2).
     linear: Vec<(f64, Vector3<f64>)>,
     /// Per triangle: area.
@@ -247,7 +245,7 @@ impl SurfaceRegion {
             linear.push((f[0], grad));
             areas.push(0.5 * a2);
         }
-        SurfaceRegion { corner_ids, values, positions: pos, linear, areas }
+        SurfaceRegion { corner_ids, values, linear, areas }
     }
 
     /// The region value at a point `p` off the surface, `nearest` being its nearest surface point:
@@ -348,8 +346,11 @@ fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Res
 
 /// Thickens the shell `shell_triangles` (indices into `object.triangles`) into a watertight
 /// solid lying between `clearance_mm` and `clearance_mm + thickness_mm` from the object's
-/// surface over the smoothed patch. `object` should be closed and outward-oriented (the inside
-/// test uses its pseudo-normals). Components smaller than 2 % of the largest are dropped.
+/// surface over the smoothed patch (which never extends past the chosen triangles). `object`
+/// should be closed and outward-oriented; where it crosses itself (scans) the inside test counts
+/// windings. Places the grid could not resolve are carved clear ([`super::keepout`]) and vertices
+/// short of the clearance pushed out onto it. Components smaller than 2 % of the largest are
+/// dropped; the cavity of a shell wrapping the object fully is kept.
 pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
     check_inputs(object, shell_triangles, opts)?;
     let (surface, patch) = if opts.smoothing > 0.0 {
@@ -381,13 +382,7 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
             fine = fine.max(0.1 * opts.resolution_mm);
             fine *= 0.5;
         }
-        let mut parts: Vec<Solid> = solid.decompose();
-        let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
-        parts.retain(|s| s.volume() >= 0.02 * biggest && s.volume() > 0.0);
-        let mut mesh = Mesh::default();
-        for p in &parts {
-            mesh.append(&p.to_mesh());
-        }
+        let mut mesh = drop_crumbs(&solid);
         if mesh.is_empty() {
             return Err(SolidError::Vanished { smoothing: opts.smoothing });
         }
@@ -401,29 +396,29 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
     Err(SolidError::NotPrintable(last))
 }
 
-#[doc(hidden)]
-/// Debug: the refined surface's welded vertices and region values.
-pub fn debug_region(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Vec<(Point3<f64>, f64)> {
-    let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
-    let r = refine_near_boundary(object, shell, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
-    let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
-    let region = SurfaceRegion::new(&r.mesh, &patch, opts.smoothing);
-    region.positions.iter().copied().zip(region.values.iter().copied()).collect()
-}
-
-#[doc(hidden)]
-/// Debug: nearest-point and blended region values at points.
-pub fn debug_g(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions, pts: &[Point3<f64>]) -> Vec<(f64, f64)> {
-    let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
-    let r = refine_near_boundary(object, shell, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
-    let patch: Vec<usize> = (0..r.in_patch.len()).filter(|&t| r.in_patch[t]).collect();
-    let region = SurfaceRegion::new(&r.mesh, &patch, opts.smoothing);
-    let bvh = TriangleBvh::new(&r.mesh);
-    let first_corners: Vec<Point3<f64>> = r.mesh.triangles.iter().map(|t| r.mesh.vertices[t[0] as usize]).collect();
-    pts.iter().map(|p| {
-        let n = bvh.nearest(p, 100.0).unwrap();
-        (region.at(n.triangle, &n.bary), region.in_space(&bvh, p, &n, &first_corners))
-    }).collect()
+/// The solid without its crumbs: connected components whose volume is under 2 % of the largest
+/// are dropped. Cavities (components of negative volume, the inner surface of a shell that wraps
+/// the object fully) are kept when they are not crumbs themselves and lie within a kept
+/// component's bounds.
+fn drop_crumbs(solid: &Solid) -> Mesh {
+    let parts: Vec<Solid> = solid.decompose();
+    let biggest = parts.iter().map(|s| s.volume()).fold(0.0, f64::max);
+    let kept: Vec<&Solid> = parts.iter().filter(|s| s.volume() > 0.0 && s.volume() >= 0.02 * biggest).collect();
+    let mut mesh = Mesh::default();
+    for p in &kept {
+        mesh.append(&p.to_mesh());
+    }
+    for c in parts.iter().filter(|s| s.volume() < 0.0 && -s.volume() >= 0.02 * biggest) {
+        let b = c.bounds();
+        let inside = kept.iter().any(|k| {
+            let kb = k.bounds();
+            (0..3).all(|i| kb.min[i] <= b.min[i] && b.max[i] <= kb.max[i])
+        });
+        if inside {
+            mesh.append(&c.to_mesh());
+        }
+    }
+    mesh
 }
 
 /// Separates distinct vertices that sit at exactly the same position (sheets the mesher pinched
