@@ -75,9 +75,12 @@ fn sphere(r: f64, nu: usize, nv: usize) -> Mesh {
     m
 }
 
+fn unit_mesh(m: &Mesh) -> Mesh {
+    m.transformed(&UnitFrame::of(m).unwrap().to_unit())
+}
+
 fn unit_contacts(m: &Mesh) -> Contacts {
-    let f = UnitFrame::of(m).unwrap();
-    Contacts::from_mesh(&m.transformed(&f.to_unit()))
+    Contacts::from_mesh(&unit_mesh(m))
 }
 
 fn faces(m: &Mesh, pred: impl Fn(Vector3<f64>) -> bool) -> Vec<usize> {
@@ -116,14 +119,58 @@ fn a_cube_held_from_below_and_four_sides_is_held_with_up_free() {
 #[test]
 fn a_sphere_has_three_intrinsic_rotations_and_a_cube_none() {
     let s = sphere(10.0, 32, 16);
-    let free = free_motion::intrinsic_free_motions(&unit_contacts(&s), free_motion::DEFAULT_REL_TOL);
+    let su = unit_mesh(&s);
+    let free = free_motion::intrinsic_free_motions_of(&su, &Contacts::from_mesh(&su));
     assert_eq!(free.len(), 3, "{free:?}");
     for f in &free {
         let v = Vector3::new(f[3], f[4], f[5]).norm();
         assert!(v < 1e-2, "a sphere's free motion should be a pure rotation: {f:?}");
     }
-    let cube = grid_cube(2);
-    assert!(free_motion::intrinsic_free_motions(&unit_contacts(&cube), free_motion::DEFAULT_REL_TOL).is_empty());
+    for k in [2, 3] {
+        let cu = unit_mesh(&grid_cube(k));
+        assert!(free_motion::intrinsic_free_motions_of(&cu, &Contacts::from_mesh(&cu)).is_empty(), "grid cube {k}");
+    }
+
+}
+
+/// A closed cylinder of radius `r` and height `h` about z: `nu` sides, `rows` rows, fan caps.
+fn cylinder(r: f64, h: f64, nu: usize, rows: usize) -> Mesh {
+    use std::f64::consts::PI;
+    let mut m = Mesh::default();
+    for j in 0..=rows {
+        let z = -h / 2.0 + h * j as f64 / rows as f64;
+        for i in 0..nu {
+            let ph = 2.0 * PI * i as f64 / nu as f64;
+            m.vertices.push(Point3::new(r * ph.cos(), r * ph.sin(), z));
+        }
+    }
+    let id = |j: usize, i: usize| (j * nu + i % nu) as u32;
+    for j in 0..rows {
+        for i in 0..nu {
+            m.triangles.push([id(j, i), id(j, i + 1), id(j + 1, i + 1)]);
+            m.triangles.push([id(j, i), id(j + 1, i + 1), id(j + 1, i)]);
+        }
+    }
+    let bottom = m.vertices.len() as u32;
+    m.vertices.push(Point3::new(0.0, 0.0, -h / 2.0));
+    let top = bottom + 1;
+    m.vertices.push(Point3::new(0.0, 0.0, h / 2.0));
+    for i in 0..nu {
+        m.triangles.push([bottom, id(0, i + 1), id(0, i)]);
+        m.triangles.push([top, id(rows, i), id(rows, i + 1)]);
+    }
+    m
+}
+
+#[test]
+fn a_cylinder_spins_freely_but_the_mug_handle_blocks_its_spin() {
+    let c = unit_mesh(&cylinder(10.0, 30.0, 24, 3));
+    assert_eq!(autoconnect::mesh::check::inspect(&c).boundary_edges, 0);
+    let free = free_motion::intrinsic_free_motions_of(&c, &Contacts::from_mesh(&c));
+    assert_eq!(free.len(), 1, "{free:?}");
+    assert!(free[0][2].abs() > 0.999, "the spin is about the axis: {:?}", free[0]);
+    let mug = unit_mesh(&real("public/mug.obj", 10.0, 0.0));
+    assert!(free_motion::intrinsic_free_motions_of(&mug, &Contacts::from_mesh(&mug)).is_empty());
 }
 
 #[test]

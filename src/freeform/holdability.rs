@@ -40,6 +40,8 @@ pub struct Contacts {
     pub jac: Vec<[f64; 6]>,
     /// Triangle area divided by the total area of the target (sums to 1).
     pub area: Vec<f64>,
+    /// Contact points `p_i` (triangle barycentres, unit-box frame).
+    pub points: Vec<[f64; 3]>,
 }
 
 impl Contacts {
@@ -48,23 +50,42 @@ impl Contacts {
         let n = unit_mesh.triangles.len();
         let mut jac = Vec::with_capacity(n);
         let mut area = Vec::with_capacity(n);
+        let mut points = Vec::with_capacity(n);
         for t in 0..n {
             let nrm = unit_mesh.normal(t);
             let p = unit_mesh.barycentre(t).coords;
             let m = p.cross(&nrm);
             jac.push([m.x, m.y, m.z, nrm.x, nrm.y, nrm.z]);
             area.push(unit_mesh.triangle_area(t));
+            points.push([p.x, p.y, p.z]);
         }
         let total: f64 = area.iter().sum();
         if total > 0.0 {
             area.iter_mut().for_each(|a| *a /= total);
         }
-        Contacts { jac, area }
+        Contacts { jac, area, points }
+    }
+
+    /// Contacts from outward unit normals `n_i`, points `p_i` and weights `a_i` (any scale).
+    pub fn from_normals(normals: &[Vector3<f64>], points: &[Vector3<f64>], area: &[f64]) -> Self {
+        let jac = normals
+            .iter()
+            .zip(points)
+            .map(|(n, p)| {
+                let m = p.cross(n);
+                [m.x, m.y, m.z, n.x, n.y, n.z]
+            })
+            .collect();
+        Contacts { jac, area: area.to_vec(), points: points.iter().map(|p| [p.x, p.y, p.z]).collect() }
     }
 
     /// The rows of the listed triangles, gathered for fast evaluation.
     pub fn gather(&self, tris: &[usize]) -> Contacts {
-        Contacts { jac: tris.iter().map(|&t| self.jac[t]).collect(), area: tris.iter().map(|&t| self.area[t]).collect() }
+        Contacts {
+            jac: tris.iter().map(|&t| self.jac[t]).collect(),
+            area: tris.iter().map(|&t| self.area[t]).collect(),
+            points: tris.iter().map(|&t| self.points[t]).collect(),
+        }
     }
 
     /// Number of contacts.
@@ -81,6 +102,12 @@ impl Contacts {
     /// covering triangle `i` (the triangle blocks it).
     pub fn normal_velocity(&self, i: usize, xi: &Twist) -> f64 {
         dot(&self.jac[i], xi)
+    }
+
+    /// Velocity `u_i = v + omega x p_i` of contact `i` under `xi`.
+    pub fn point_velocity(&self, i: usize, xi: &Twist) -> Vector3<f64> {
+        let p = Vector3::from(self.points[i]);
+        Vector3::new(xi[3], xi[4], xi[5]) + Vector3::new(xi[0], xi[1], xi[2]).cross(&p)
     }
 
     /// The blocking sum `f(xi) = sum_i a_i max(0, J_i . xi)` over all contacts.
@@ -486,16 +513,15 @@ mod tests {
 
     fn random_contacts(n: usize, seed: u64) -> Contacts {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut jac = Vec::new();
+        let mut normals = Vec::new();
+        let mut points = Vec::new();
         let mut area = Vec::new();
         for _ in 0..n {
-            let nrm = Vector3::from_fn(|_, _| rng.gen::<f64>() - 0.5).normalize();
-            let p = Vector3::from_fn(|_, _| rng.gen::<f64>() - 0.5);
-            let m = p.cross(&nrm);
-            jac.push([m.x, m.y, m.z, nrm.x, nrm.y, nrm.z]);
+            normals.push(Vector3::from_fn(|_, _| rng.gen::<f64>() - 0.5).normalize());
+            points.push(Vector3::from_fn(|_, _| rng.gen::<f64>() - 0.5));
             area.push(rng.gen::<f64>() + 0.1);
         }
-        Contacts { jac, area }
+        Contacts::from_normals(&normals, &points, &area)
     }
 
     fn brute_force(c: &Contacts, excl: &MotionExclusion, samples: usize) -> f64 {
@@ -554,8 +580,8 @@ mod tests {
     #[test]
     fn a_single_half_space_of_contacts_cannot_hold() {
         // All normals point down: lifting is unblocked, so H = 0.
-        let jac = vec![[0.0, 0.0, 0.0, 0.0, 0.0, -1.0]; 5];
-        let c = Contacts { jac, area: vec![0.2; 5] };
+        let pts: Vec<Vector3<f64>> = (0..5).map(|k| Vector3::new(0.1 * k as f64, 0.0, -0.5)).collect();
+        let c = Contacts::from_normals(&[-Vector3::z(); 5], &pts, &[0.2; 5]);
         let h = min_blocking(&c, &MotionExclusion::none(), &[]).unwrap().value;
         assert!(h.abs() < 1e-12);
     }

@@ -335,7 +335,8 @@ fn prepare(
     uncoverable_src: &[bool],
 ) -> Result<Prepared, FreeFormError> {
     let contacts = Contacts::from_mesh(&target.mesh);
-    let intrinsic = free_motion::intrinsic_free_motions(&contacts, free_motion::DEFAULT_REL_TOL);
+    let graph = DualGraph::new(&target.mesh);
+    let intrinsic = free_motion::intrinsic_free_motions_of(&target.mesh, &contacts);
     let excl = MotionExclusion::new(&intrinsic, user_rays, FREE_CONE_HALF_ANGLE);
     if excl.push_out(&Twist::new(1.0, 0.3, 0.2, 0.1, 0.5, 0.7)).is_none() {
         return Err(FreeFormError::EverythingFree);
@@ -360,7 +361,6 @@ fn prepare(
     let full_h = holdability(&contacts, &all, &excl);
     let elig: Vec<usize> = (0..n).filter(|&t| eligible[t]).collect();
     let reach = if full_h > MIN_FULL_H { holdability(&contacts, &elig, &excl) / full_h } else { 0.0 };
-    let graph = DualGraph::new(&target.mesh);
     let planes = symmetry::symmetry_planes(&target.mesh);
     Ok(Prepared { target, contacts, graph, eligible, excl, intrinsic, full_h, reach, planes })
 }
