@@ -214,6 +214,31 @@ fn holdability_never_decreases_along_a_growth_order() {
 }
 
 #[test]
+fn holdability_never_decreases_along_a_weighted_growth_order_on_the_mug() {
+    use autoconnect::freeform::growth::{growth_order, priorities, GrowthParams};
+    let mug = unit_mesh(&real("public/mug.obj", 10.0, 0.0));
+    let c = Contacts::from_mesh(&mug);
+    let excl = MotionExclusion::new(&[], &[translation(&up())], FREE_CONE_HALF_ANGLE);
+    let graph = autoconnect::freeform::geodesic::DualGraph::new(&mug);
+    let eligible: Vec<bool> = (0..mug.triangles.len()).map(|t| mug.normal(t).z <= BLOCK_TOL).collect();
+    let seed = (0..mug.triangles.len()).find(|&t| eligible[t] && mug.normal(t).z < -0.9).unwrap();
+    let params = GrowthParams { seed_triangle: seed, weights: [1.0, 0.0, 0.8], plane: None, direction: -up() };
+    let order = growth_order(&graph, &eligible, &priorities(&mug, &graph, &params), seed);
+    assert!(order.len() > 1000);
+    let full = holdability(&c, &(0..mug.triangles.len()).collect::<Vec<_>>(), &excl);
+    let tol = 1e-3 * full;
+    let mut last = 0.0;
+    for k in (1..=16).map(|i| i * order.len() / 16) {
+        let h = holdability(&c, &order[..k], &excl);
+        assert!(h >= last - tol, "H dropped from {last} to {h} at {k} of {} (tolerance {tol})", order.len());
+        last = h;
+    }
+    // The outside alone (the inside is not connected to it through lift-free triangles)
+    // blocks little, so the mug needs its extrusion target: see the mug test below.
+    assert!(last > 0.0 && last / full < 0.1, "the connected outside reaches {}", last / full);
+}
+
+#[test]
 fn free_directions_stay_free_and_uncoverable_regions_stay_uncovered() {
     let cube = sphere(20.0, 32, 16);
     let side = Vector3::new(1.0, 0.0, 0.0);
@@ -330,6 +355,32 @@ fn bad_options_are_refused() {
     ] {
         assert!(matches!(design_shells(&cube, &opts), Err(FreeFormError::BadOption(_))));
     }
+}
+
+#[test]
+fn every_bad_shared_mesh_is_refused_clearly_and_the_valid_quad_mesh_is_held() {
+    use autoconnect::mesh::io::{parse_obj, MeshError};
+    let path = |r: &str| common::shared_mesh(r);
+    // The loader refuses three outright, naming the problem.
+    let e = load(&path("bad/boot_truncated.stl")).unwrap_err();
+    assert!(matches!(e, MeshError::Truncated { .. }), "{e}");
+    let e = load(&path("bad/empty.obj")).unwrap_err();
+    assert!(matches!(e, MeshError::Empty { .. }) && e.to_string().contains("no geometry"), "{e}");
+    let e = load(&path("bad/bunny_nan.obj")).unwrap_err();
+    assert!(matches!(e, MeshError::NonFinite { .. }), "{e}");
+    // A caller that parses without the loader's checks still gets a clear error here.
+    let raw = parse_obj(&path("bad/bunny_nan.obj"), &std::fs::read(path("bad/bunny_nan.obj")).unwrap()).unwrap();
+    let e = design_shells(&raw, &FreeFormOptions::default()).unwrap_err();
+    assert!(matches!(e, FreeFormError::NonFinite(3)), "{e}");
+    assert!(e.to_string().contains("NaN"), "{e}");
+    let e = design_shells(&load(&path("bad/bunny_scan_holes.obj")).unwrap(), &FreeFormOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("boundary edges") && e.to_string().contains("Close the holes"), "{e}");
+    let e = design_shells(&load(&path("bad/spot_nonmanifold.obj")).unwrap(), &FreeFormOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("non-manifold"), "{e}");
+    // Quads with negative indices are valid: the same cow, held like public/spot.obj.
+    let quads = real("bad/spot_quads_negidx.obj", 70.0, 90.0);
+    assert_eq!(quads.triangles.len(), 5856);
+    check_real("spot (quads)", &quads, 2, 3);
 }
 
 /// A shared mesh scaled to mm and rotated like its reference job.
