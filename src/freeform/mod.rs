@@ -27,6 +27,7 @@
 //! minimisation. An object with nothing free is still grown into a full form-closure shell;
 //! the caller splits it.
 
+pub mod bench;
 pub mod bvh;
 pub mod cluster;
 pub mod free_motion;
@@ -422,9 +423,24 @@ fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity:
     None
 }
 
+/// Everything [`design_shells`] has grown before choosing (shared with [`bench`]).
+struct Generated {
+    frame: UnitFrame,
+    prepared: Vec<Prepared>,
+    user_rays: Vec<Twist>,
+    distinct: Vec<Grown>,
+}
+
 /// Designs up to `opts.candidates` diverse shells holding `object_world` (see the module doc).
 /// Fewer are returned only when fewer distinct shells were grown.
 pub fn design_shells(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Vec<ShellCandidate>, FreeFormError> {
+    let g = generate(object_world, opts)?;
+    let chosen = choose(&g, opts);
+    Ok(finish(&g, &chosen))
+}
+
+/// Steps 1-4 of the method: targets, their preparation and the distinct grown shells.
+fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, FreeFormError> {
     validate_object(object_world)?;
     validate_options(opts, object_world.triangles.len())?;
     let frame = UnitFrame::of(object_world).ok_or(FreeFormError::EmptyMesh)?;
@@ -483,31 +499,42 @@ pub fn design_shells(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Vec<
     if distinct.is_empty() {
         return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
     }
-    let members: Vec<cluster::Member> = distinct
+    Ok(Generated { frame, prepared, user_rays, distinct })
+}
+
+/// Step 5: indices into `g.distinct` of `opts.candidates` diverse shells.
+fn choose(g: &Generated, opts: &FreeFormOptions) -> Vec<usize> {
+    let members: Vec<cluster::Member> = g
+        .distinct
         .iter()
-        .map(|g| cluster::Member { target: g.target, target_size: prepared[g.target].eligible.len(), triangles: &g.triangles })
+        .map(|d| cluster::Member { target: d.target, target_size: g.prepared[d.target].eligible.len(), triangles: &d.triangles })
         .collect();
-    let chosen = cluster::choose_diverse(&members, opts.candidates, opts.seed);
-    let to_world = frame.to_world();
-    let world_meshes: Vec<Mesh> = prepared.iter().map(|p| p.target.mesh.transformed(&to_world)).collect();
-    Ok(chosen
-        .into_iter()
-        .map(|i| {
-            let g = &distinct[i];
-            let p = &prepared[g.target];
-            let mut free: Vec<[f64; 6]> = p.intrinsic.iter().map(|t| twist_array(t)).collect();
-            free.extend(user_rays.iter().map(twist_array));
+    cluster::choose_diverse(&members, opts.candidates, opts.seed)
+}
+
+/// The chosen shells in world units.
+fn finish(g: &Generated, chosen: &[usize]) -> Vec<ShellCandidate> {
+    let to_world = g.frame.to_world();
+    let mut world_meshes: Vec<Option<Mesh>> = vec![None; g.prepared.len()];
+    chosen
+        .iter()
+        .map(|&i| {
+            let d = &g.distinct[i];
+            let p = &g.prepared[d.target];
+            let mesh = world_meshes[d.target].get_or_insert_with(|| p.target.mesh.transformed(&to_world)).clone();
+            let mut free: Vec<[f64; 6]> = p.intrinsic.iter().map(twist_array).collect();
+            free.extend(g.user_rays.iter().map(twist_array));
             ShellCandidate {
                 target: p.target.kind,
-                target_mesh: world_meshes[g.target].clone(),
-                triangles: g.triangles.clone(),
-                holdability: g.holdability,
-                seed_triangle: g.seed_triangle,
-                weights: g.weights,
+                target_mesh: mesh,
+                triangles: d.triangles.clone(),
+                holdability: d.holdability,
+                seed_triangle: d.seed_triangle,
+                weights: d.weights,
                 free_motions: free,
             }
         })
-        .collect())
+        .collect()
 }
 
 fn twist_array(t: &Twist) -> [f64; 6] {

@@ -1,0 +1,112 @@
+//! Free-form stage timings on the shared meshes, for the `bench` subcommand.
+//!
+//! [`bench_rows`] times, per mesh (mug, boot, bunny, spot, scaled to mm and turned so their
+//! up axis is +z, lifting out along +z), 40 generated / 9 chosen candidates:
+//! * `freeform: generate shells`: targets, contact data, free motions, the 40 growths;
+//! * `freeform: cluster`: choosing 9 diverse shells by spectral clustering;
+//! * `freeform: thicken chosen`: [`super::thicken::solidify`] of all chosen shells with
+//!   default options (a failing shell is counted and named in the target text).
+//!
+//! The meshes are found as `shared/meshes/public` beside the checkout or in one of its
+//! ancestors (`../shared` from a worktree); a missing mesh is skipped with a printed note.
+
+use super::thicken::{solidify, ShellSolidOptions};
+use super::{choose, finish, generate, FreeFormOptions};
+use crate::mesh::{io::load, Mesh};
+use anyhow::{Context, Result};
+use nalgebra::{Matrix4, Vector3};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The benchmark meshes: name, file, scale to mm, rotation about x (deg) making +z up.
+pub const MESHES: [(&str, &str, f64, f64); 4] =
+    [("mug", "mug.obj", 10.0, 0.0), ("boot", "boot.obj", 1000.0, 90.0), ("bunny", "bunny.obj", 78.0, 90.0), ("spot", "spot.obj", 70.0, 90.0)];
+
+/// The shared public mesh directory, searched upwards from the crate root.
+pub fn shared_public_dir() -> Option<PathBuf> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    root.ancestors()
+        .flat_map(|a| [a.join("shared/meshes/public"), a.join("wt/shared/meshes/public")])
+        .find(|p| p.is_dir())
+}
+
+/// A benchmark mesh in mm with +z up.
+pub fn load_bench_mesh(dir: &std::path::Path, file: &str, scale: f64, rot_x_deg: f64) -> Result<Mesh> {
+    let path = dir.join(file);
+    let m = load(&path).with_context(|| format!("loading {}", path.display()))?;
+    let rot = Matrix4::from_axis_angle(&Vector3::x_axis(), rot_x_deg.to_radians());
+    Ok(m.transformed(&(rot * Matrix4::new_scaling(scale))))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Times shell generation, clustering and thickening on every shared mesh (see the module
+/// doc), `reps` repetitions each (median reported), calling `row(stage, input, median_ms,
+/// target_text)` per stage and mesh.
+pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> Result<()> {
+    let reps = reps.max(1);
+    let Some(dir) = shared_public_dir() else {
+        println!("note: shared/meshes/public not found beside {}; free-form benchmarks skipped", env!("CARGO_MANIFEST_DIR"));
+        return Ok(());
+    };
+    let opts = FreeFormOptions { free_directions: vec![Vector3::z()], generated: 40, candidates: 9, ..Default::default() };
+    for (name, file, scale, rot) in MESHES {
+        if !dir.join(file).is_file() {
+            println!("note: {} missing; skipped", dir.join(file).display());
+            continue;
+        }
+        let mesh = load_bench_mesh(&dir, file, scale, rot)?;
+        let input = format!("{name} ({} tris), 40 -> 9, up free", mesh.triangles.len());
+        let mut gen_ms = Vec::new();
+        let mut last = None;
+        for _ in 0..reps {
+            let t = Instant::now();
+            let g = generate(&mesh, &opts).with_context(|| format!("{name}: generating shells"))?;
+            gen_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            last = Some(g);
+        }
+        let g = last.expect("reps >= 1");
+        let target = if name == "mug" { "< 5000 ms (8k-tri mug, 2 cores)" } else { "-" };
+        row("freeform: generate shells", &input, median(gen_ms), target);
+        let mut cl_ms = Vec::new();
+        let mut chosen = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            chosen = choose(&g, &opts);
+            cl_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        row("freeform: cluster", &format!("{name}: {} distinct shells", g.distinct.len()), median(cl_ms), "-");
+        let shells = finish(&g, &chosen);
+        let solid_opts = ShellSolidOptions::default();
+        let mut th_ms = Vec::new();
+        let mut failed: Vec<String> = Vec::new();
+        for rep in 0..reps {
+            let t = Instant::now();
+            for (i, s) in shells.iter().enumerate() {
+                if let Err(e) = solidify(&s.target_mesh, &s.triangles, &solid_opts) {
+                    if rep == 0 {
+                        failed.push(format!("#{i} {:?}: {e}", s.target));
+                    }
+                }
+            }
+            th_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let note = if failed.is_empty() { "-".to_string() } else { format!("{} failed: {}", failed.len(), failed.join("; ")) };
+        row("freeform: thicken chosen", &format!("{name}: {} shells, default options", shells.len()), median(th_ms), &note);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// Prints the rows; run with
+    /// `cargo test --release --lib freeform::bench -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn print_freeform_bench_rows() {
+        super::bench_rows(1, &mut |stage, input, ms, target| eprintln!("{stage:<28} {input:<44} {ms:>10.1} ms   {target}")).unwrap();
+    }
+}
