@@ -318,6 +318,25 @@ fn fixed_seeds() -> &'static [Twist] {
 /// `extra_seeds` (e.g. the weakest twist of a previous, smaller shell) are added to the starts.
 /// Returns `None` when the exclusion leaves no allowed twist.
 pub fn min_blocking(contacts: &Contacts, excl: &MotionExclusion, extra_seeds: &[Twist]) -> Option<MinBlocking> {
+    min_blocking_until(contacts, excl, extra_seeds, f64::NEG_INFINITY)
+}
+
+/// [`min_blocking`] that may stop early, as soon as an allowed twist with blocking below
+/// `stop_below` is found (then `value < stop_below` is a witness, not the minimum). A result
+/// with `value >= stop_below` is the full minimisation. Used to decide `H >= threshold` in the
+/// growth bisection, where a weak twist of a smaller prefix (in `extra_seeds`) usually
+/// settles a failing prefix at once.
+pub fn min_blocking_until(contacts: &Contacts, excl: &MotionExclusion, extra_seeds: &[Twist], stop_below: f64) -> Option<MinBlocking> {
+    if !extra_seeds.is_empty() && stop_below > f64::NEG_INFINITY {
+        for s in extra_seeds {
+            if let Some(x) = excl.push_out(s) {
+                let v = contacts.blocking(&x);
+                if v < stop_below {
+                    return Some(MinBlocking { value: v, twist: x });
+                }
+            }
+        }
+    }
     let mut starts: Vec<Twist> = fixed_seeds().to_vec();
     let mut m = Matrix6::zeros();
     for (j, &a) in contacts.jac.iter().zip(&contacts.area) {
@@ -350,16 +369,22 @@ pub fn min_blocking(contacts: &Contacts, excl: &MotionExclusion, extra_seeds: &[
         }
     }
     let mut best = MinBlocking { value: scored[0].0, twist: scored[0].1 };
+    if best.value < stop_below {
+        return Some(best);
+    }
     for (_, x0) in chosen {
-        let r = descend(contacts, excl, x0);
+        let r = descend(contacts, excl, x0, stop_below);
         if r.value < best.value {
             best = r;
+        }
+        if best.value < stop_below {
+            break;
         }
     }
     Some(best)
 }
 
-fn descend(c: &Contacts, excl: &MotionExclusion, x0: Twist) -> MinBlocking {
+fn descend(c: &Contacts, excl: &MotionExclusion, x0: Twist, stop_below: f64) -> MinBlocking {
     let mut x = x0;
     let mut best = MinBlocking { value: c.blocking(&x), twist: x };
     for &mu in &[0.05, 0.01, 0.002, 0.0004] {
@@ -375,6 +400,9 @@ fn descend(c: &Contacts, excl: &MotionExclusion, x0: Twist) -> MinBlocking {
             let (ey, fy, gy) = evaluate(c, &y, mu);
             if ey < best.value {
                 best = MinBlocking { value: ey, twist: y };
+                if ey < stop_below {
+                    return best;
+                }
             }
             if fy < fx {
                 x = y;

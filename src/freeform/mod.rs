@@ -413,8 +413,7 @@ fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity:
         let params = GrowthParams { seed_triangle, weights, plane, direction: *gravity };
         let prio = growth::priorities(&p.target.mesh, &p.graph, &params);
         let order = growth::growth_order(&p.graph, &p.eligible, &prio, seed_triangle);
-        let h = |prefix: &[usize]| holdability(&p.contacts, prefix, &p.excl) / p.full_h;
-        if let Ok((k, v)) = growth::stop_index(&order, opts.threshold, h) {
+        if let Some((k, v)) = bisect_stop(p, &order, opts.threshold) {
             let mut triangles = order[..k].to_vec();
             triangles.sort_unstable();
             return Some(Grown { target: tid, triangles, holdability: v, seed_triangle, weights });
@@ -429,6 +428,55 @@ struct Generated {
     prepared: Vec<Prepared>,
     user_rays: Vec<Twist>,
     distinct: Vec<Grown>,
+}
+
+/// The smallest prefix of `order` whose normalised holdability reaches `threshold`, with that
+/// value (None when the whole order stays below). Holdability only grows along the order, so
+/// the prefix length is bisected; a failing prefix's weakest twist is kept as a witness and
+/// tried first on later prefixes (it often settles a failing one without a minimisation:
+/// [`holdability::min_blocking_until`]). Passing prefixes always get the full minimisation.
+fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, f64)> {
+    if order.is_empty() {
+        return None;
+    }
+    let bound = threshold * p.full_h;
+    let mut witnesses: Vec<Twist> = Vec::new();
+    let eval = |k: usize, witnesses: &[Twist]| {
+        holdability::min_blocking_until(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound)
+            .map_or((0.0, None), |m| (m.value, Some(m.twist)))
+    };
+    let (full, _) = eval(order.len(), &witnesses);
+    if full < bound {
+        return None;
+    }
+    // Safeguarded interpolation search: the next probe interpolates the bracket's values
+    // linearly to the bound, alternating with a bisection step whenever the previous probe
+    // did not halve the bracket. Same answer as plain bisection, fewer minimisations.
+    let (mut lo, mut hi, mut hv, mut lv) = (0usize, order.len(), full, 0.0f64);
+    let mut bisect_next = false;
+    while hi - lo > 1 {
+        let width = hi - lo;
+        let mid = if bisect_next || hv <= lv {
+            lo + width / 2
+        } else {
+            let f = (bound - lv) / (hv - lv);
+            (lo + (f * width as f64).round() as usize).clamp(lo + 1, hi - 1)
+        };
+        let (v, tw) = eval(mid, &witnesses);
+        if v >= bound {
+            hi = mid;
+            hv = v;
+        } else {
+            lo = mid;
+            lv = v.max(lv);
+            if let Some(t) = tw {
+                witnesses.insert(0, t);
+                witnesses.truncate(4);
+            }
+        }
+        bisect_next = 2 * (hi - lo) > width;
+    }
+    Some((hi, hv / p.full_h))
 }
 
 /// Designs up to `opts.candidates` diverse shells holding `object_world` (see the module doc).
