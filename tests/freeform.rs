@@ -428,7 +428,7 @@ fn the_bunny_and_spot_lifting_out_get_distinct_holding_shells() {
 }
 
 /// Timing of the full method (40 generated, 9 chosen); run with
-/// `cargo test --release --test lib freeform::timing -- --ignored --nocapture`.
+/// `cargo test --release --test suite freeform::timing -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn timing_of_forty_candidates_on_the_real_meshes() {

@@ -17,7 +17,9 @@
 //!    (round-robin over targets that can reach the threshold), a seed triangle (sampled near a
 //!    detected symmetry plane ([`symmetry`]) for three of four candidates when planes exist,
 //!    else uniformly), growth weights; the growth order ([`growth`]) is computed once and the
-//!    stop index bisected.
+//!    stop index searched along it (holdability only grows along the order; safeguarded
+//!    interpolation search, with weak twists of failing prefixes reused as early-exit
+//!    witnesses, see `bisect_stop`).
 //! 5. Identical shells are dropped and `candidates` diverse ones chosen ([`cluster`]).
 //!
 //! Sign convention: normals point out of the object; a covered triangle blocks a motion whose
