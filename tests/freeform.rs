@@ -75,9 +75,12 @@ fn sphere(r: f64, nu: usize, nv: usize) -> Mesh {
     m
 }
 
+fn unit_mesh(m: &Mesh) -> Mesh {
+    m.transformed(&UnitFrame::of(m).unwrap().to_unit())
+}
+
 fn unit_contacts(m: &Mesh) -> Contacts {
-    let f = UnitFrame::of(m).unwrap();
-    Contacts::from_mesh(&m.transformed(&f.to_unit()))
+    Contacts::from_mesh(&unit_mesh(m))
 }
 
 fn faces(m: &Mesh, pred: impl Fn(Vector3<f64>) -> bool) -> Vec<usize> {
@@ -116,14 +119,58 @@ fn a_cube_held_from_below_and_four_sides_is_held_with_up_free() {
 #[test]
 fn a_sphere_has_three_intrinsic_rotations_and_a_cube_none() {
     let s = sphere(10.0, 32, 16);
-    let free = free_motion::intrinsic_free_motions(&unit_contacts(&s), free_motion::DEFAULT_REL_TOL);
+    let su = unit_mesh(&s);
+    let free = free_motion::intrinsic_free_motions_of(&su, &Contacts::from_mesh(&su));
     assert_eq!(free.len(), 3, "{free:?}");
     for f in &free {
         let v = Vector3::new(f[3], f[4], f[5]).norm();
         assert!(v < 1e-2, "a sphere's free motion should be a pure rotation: {f:?}");
     }
-    let cube = grid_cube(2);
-    assert!(free_motion::intrinsic_free_motions(&unit_contacts(&cube), free_motion::DEFAULT_REL_TOL).is_empty());
+    for k in [2, 3] {
+        let cu = unit_mesh(&grid_cube(k));
+        assert!(free_motion::intrinsic_free_motions_of(&cu, &Contacts::from_mesh(&cu)).is_empty(), "grid cube {k}");
+    }
+
+}
+
+/// A closed cylinder of radius `r` and height `h` about z: `nu` sides, `rows` rows, fan caps.
+fn cylinder(r: f64, h: f64, nu: usize, rows: usize) -> Mesh {
+    use std::f64::consts::PI;
+    let mut m = Mesh::default();
+    for j in 0..=rows {
+        let z = -h / 2.0 + h * j as f64 / rows as f64;
+        for i in 0..nu {
+            let ph = 2.0 * PI * i as f64 / nu as f64;
+            m.vertices.push(Point3::new(r * ph.cos(), r * ph.sin(), z));
+        }
+    }
+    let id = |j: usize, i: usize| (j * nu + i % nu) as u32;
+    for j in 0..rows {
+        for i in 0..nu {
+            m.triangles.push([id(j, i), id(j, i + 1), id(j + 1, i + 1)]);
+            m.triangles.push([id(j, i), id(j + 1, i + 1), id(j + 1, i)]);
+        }
+    }
+    let bottom = m.vertices.len() as u32;
+    m.vertices.push(Point3::new(0.0, 0.0, -h / 2.0));
+    let top = bottom + 1;
+    m.vertices.push(Point3::new(0.0, 0.0, h / 2.0));
+    for i in 0..nu {
+        m.triangles.push([bottom, id(0, i + 1), id(0, i)]);
+        m.triangles.push([top, id(rows, i), id(rows, i + 1)]);
+    }
+    m
+}
+
+#[test]
+fn a_cylinder_spins_freely_but_the_mug_handle_blocks_its_spin() {
+    let c = unit_mesh(&cylinder(10.0, 30.0, 24, 3));
+    assert_eq!(autoconnect::mesh::check::inspect(&c).boundary_edges, 0);
+    let free = free_motion::intrinsic_free_motions_of(&c, &Contacts::from_mesh(&c));
+    assert_eq!(free.len(), 1, "{free:?}");
+    assert!(free[0][2].abs() > 0.999, "the spin is about the axis: {:?}", free[0]);
+    let mug = unit_mesh(&real("public/mug.obj", 10.0, 0.0));
+    assert!(free_motion::intrinsic_free_motions_of(&mug, &Contacts::from_mesh(&mug)).is_empty());
 }
 
 #[test]
@@ -164,6 +211,31 @@ fn holdability_never_decreases_along_a_growth_order() {
         assert!(h >= last - tol, "H dropped from {last} to {h} at {k} (tolerance {tol})");
         last = h;
     }
+}
+
+#[test]
+fn holdability_never_decreases_along_a_weighted_growth_order_on_the_mug() {
+    use autoconnect::freeform::growth::{growth_order, priorities, GrowthParams};
+    let mug = unit_mesh(&real("public/mug.obj", 10.0, 0.0));
+    let c = Contacts::from_mesh(&mug);
+    let excl = MotionExclusion::new(&[], &[translation(&up())], FREE_CONE_HALF_ANGLE);
+    let graph = autoconnect::freeform::geodesic::DualGraph::new(&mug);
+    let eligible: Vec<bool> = (0..mug.triangles.len()).map(|t| mug.normal(t).z <= BLOCK_TOL).collect();
+    let seed = (0..mug.triangles.len()).find(|&t| eligible[t] && mug.normal(t).z < -0.9).unwrap();
+    let params = GrowthParams { seed_triangle: seed, weights: [1.0, 0.0, 0.8], plane: None, direction: -up() };
+    let order = growth_order(&graph, &eligible, &priorities(&mug, &graph, &params), seed);
+    assert!(order.len() > 1000);
+    let full = holdability(&c, &(0..mug.triangles.len()).collect::<Vec<_>>(), &excl);
+    let tol = 1e-3 * full;
+    let mut last = 0.0;
+    for k in (1..=16).map(|i| i * order.len() / 16) {
+        let h = holdability(&c, &order[..k], &excl);
+        assert!(h >= last - tol, "H dropped from {last} to {h} at {k} of {} (tolerance {tol})", order.len());
+        last = h;
+    }
+    // The outside alone (the inside is not connected to it through lift-free triangles)
+    // blocks little, so the mug needs its extrusion target: see the mug test below.
+    assert!(last > 0.0 && last / full < 0.1, "the connected outside reaches {}", last / full);
 }
 
 #[test]
@@ -285,6 +357,32 @@ fn bad_options_are_refused() {
     }
 }
 
+#[test]
+fn every_bad_shared_mesh_is_refused_clearly_and_the_valid_quad_mesh_is_held() {
+    use autoconnect::mesh::io::{parse_obj, MeshError};
+    let path = |r: &str| common::shared_mesh(r);
+    // The loader refuses three outright, naming the problem.
+    let e = load(&path("bad/boot_truncated.stl")).unwrap_err();
+    assert!(matches!(e, MeshError::Truncated { .. }), "{e}");
+    let e = load(&path("bad/empty.obj")).unwrap_err();
+    assert!(matches!(e, MeshError::Empty { .. }) && e.to_string().contains("no geometry"), "{e}");
+    let e = load(&path("bad/bunny_nan.obj")).unwrap_err();
+    assert!(matches!(e, MeshError::NonFinite { .. }), "{e}");
+    // A caller that parses without the loader's checks still gets a clear error here.
+    let raw = parse_obj(&path("bad/bunny_nan.obj"), &std::fs::read(path("bad/bunny_nan.obj")).unwrap()).unwrap();
+    let e = design_shells(&raw, &FreeFormOptions::default()).unwrap_err();
+    assert!(matches!(e, FreeFormError::NonFinite(3)), "{e}");
+    assert!(e.to_string().contains("NaN"), "{e}");
+    let e = design_shells(&load(&path("bad/bunny_scan_holes.obj")).unwrap(), &FreeFormOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("boundary edges") && e.to_string().contains("Close the holes"), "{e}");
+    let e = design_shells(&load(&path("bad/spot_nonmanifold.obj")).unwrap(), &FreeFormOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("non-manifold"), "{e}");
+    // Quads with negative indices are valid: the same cow, held like public/spot.obj.
+    let quads = real("bad/spot_quads_negidx.obj", 70.0, 90.0);
+    assert_eq!(quads.triangles.len(), 5856);
+    check_real("spot (quads)", &quads, 2, 3);
+}
+
 /// A shared mesh scaled to mm and rotated like its reference job.
 fn real(rel: &str, scale: f64, rotate_x_deg: f64) -> Mesh {
     let m = load(&common::shared_mesh(rel)).unwrap();
@@ -330,7 +428,7 @@ fn the_bunny_and_spot_lifting_out_get_distinct_holding_shells() {
 }
 
 /// Timing of the full method (40 generated, 9 chosen); run with
-/// `cargo test --release --test lib freeform::timing -- --ignored --nocapture`.
+/// `cargo test --release --test suite freeform::timing -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn timing_of_forty_candidates_on_the_real_meshes() {

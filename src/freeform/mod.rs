@@ -17,7 +17,9 @@
 //!    (round-robin over targets that can reach the threshold), a seed triangle (sampled near a
 //!    detected symmetry plane ([`symmetry`]) for three of four candidates when planes exist,
 //!    else uniformly), growth weights; the growth order ([`growth`]) is computed once and the
-//!    stop index bisected.
+//!    stop index searched along it (holdability only grows along the order; safeguarded
+//!    interpolation search, with weak twists of failing prefixes reused as early-exit
+//!    witnesses, see `bisect_stop`).
 //! 5. Identical shells are dropped and `candidates` diverse ones chosen ([`cluster`]).
 //!
 //! Sign convention: normals point out of the object; a covered triangle blocks a motion whose
@@ -27,6 +29,7 @@
 //! minimisation. An object with nothing free is still grown into a full form-closure shell;
 //! the caller splits it.
 
+pub mod bench;
 pub mod bvh;
 pub mod cluster;
 pub mod free_motion;
@@ -337,7 +340,8 @@ fn prepare(
     uncoverable_src: &[bool],
 ) -> Result<Prepared, FreeFormError> {
     let contacts = Contacts::from_mesh(&target.mesh);
-    let intrinsic = free_motion::intrinsic_free_motions(&contacts, free_motion::DEFAULT_REL_TOL);
+    let graph = DualGraph::new(&target.mesh);
+    let intrinsic = free_motion::intrinsic_free_motions_of(&target.mesh, &contacts);
     let excl = MotionExclusion::new(&intrinsic, user_rays, FREE_CONE_HALF_ANGLE);
     if excl.push_out(&Twist::new(1.0, 0.3, 0.2, 0.1, 0.5, 0.7)).is_none() {
         return Err(FreeFormError::EverythingFree);
@@ -362,7 +366,6 @@ fn prepare(
     let full_h = holdability(&contacts, &all, &excl);
     let elig: Vec<usize> = (0..n).filter(|&t| eligible[t]).collect();
     let reach = if full_h > MIN_FULL_H { holdability(&contacts, &elig, &excl) / full_h } else { 0.0 };
-    let graph = DualGraph::new(&target.mesh);
     let planes = symmetry::symmetry_planes(&target.mesh);
     Ok(Prepared { target, contacts, graph, eligible, excl, intrinsic, full_h, reach, planes })
 }
@@ -414,8 +417,7 @@ fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity:
         let params = GrowthParams { seed_triangle, weights, plane, direction: *gravity };
         let prio = growth::priorities(&p.target.mesh, &p.graph, &params);
         let order = growth::growth_order(&p.graph, &p.eligible, &prio, seed_triangle);
-        let h = |prefix: &[usize]| holdability(&p.contacts, prefix, &p.excl) / p.full_h;
-        if let Ok((k, v)) = growth::stop_index(&order, opts.threshold, h) {
+        if let Some((k, v)) = bisect_stop(p, &order, opts.threshold) {
             let mut triangles = order[..k].to_vec();
             triangles.sort_unstable();
             return Some(Grown { target: tid, triangles, holdability: v, seed_triangle, weights });
@@ -424,9 +426,73 @@ fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity:
     None
 }
 
+/// Everything [`design_shells`] has grown before choosing (shared with [`bench`]).
+struct Generated {
+    frame: UnitFrame,
+    prepared: Vec<Prepared>,
+    user_rays: Vec<Twist>,
+    distinct: Vec<Grown>,
+}
+
+/// The smallest prefix of `order` whose normalised holdability reaches `threshold`, with that
+/// value (None when the whole order stays below). Holdability only grows along the order, so
+/// the prefix length is bisected; a failing prefix's weakest twist is kept as a witness and
+/// tried first on later prefixes (it often settles a failing one without a minimisation:
+/// [`holdability::min_blocking_until`]). Passing prefixes always get the full minimisation.
+fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, f64)> {
+    if order.is_empty() {
+        return None;
+    }
+    let bound = threshold * p.full_h;
+    let mut witnesses: Vec<Twist> = Vec::new();
+    let eval = |k: usize, witnesses: &[Twist]| {
+        holdability::min_blocking_until(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound)
+            .map_or((0.0, None), |m| (m.value, Some(m.twist)))
+    };
+    let (full, _) = eval(order.len(), &witnesses);
+    if full < bound {
+        return None;
+    }
+    // Safeguarded interpolation search: the next probe interpolates the bracket's values
+    // linearly to the bound, alternating with a bisection step whenever the previous probe
+    // did not halve the bracket. Same answer as plain bisection, fewer minimisations.
+    let (mut lo, mut hi, mut hv, mut lv) = (0usize, order.len(), full, 0.0f64);
+    let mut bisect_next = false;
+    while hi - lo > 1 {
+        let width = hi - lo;
+        let mid = if bisect_next || hv <= lv {
+            lo + width / 2
+        } else {
+            let f = (bound - lv) / (hv - lv);
+            (lo + (f * width as f64).round() as usize).clamp(lo + 1, hi - 1)
+        };
+        let (v, tw) = eval(mid, &witnesses);
+        if v >= bound {
+            hi = mid;
+            hv = v;
+        } else {
+            lo = mid;
+            lv = v.max(lv);
+            if let Some(t) = tw {
+                witnesses.insert(0, t);
+                witnesses.truncate(4);
+            }
+        }
+        bisect_next = 2 * (hi - lo) > width;
+    }
+    Some((hi, hv / p.full_h))
+}
+
 /// Designs up to `opts.candidates` diverse shells holding `object_world` (see the module doc).
 /// Fewer are returned only when fewer distinct shells were grown.
 pub fn design_shells(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Vec<ShellCandidate>, FreeFormError> {
+    let g = generate(object_world, opts)?;
+    let chosen = choose(&g, opts);
+    Ok(finish(&g, &chosen))
+}
+
+/// Steps 1-4 of the method: targets, their preparation and the distinct grown shells.
+fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, FreeFormError> {
     validate_object(object_world)?;
     validate_options(opts, object_world.triangles.len())?;
     let frame = UnitFrame::of(object_world).ok_or(FreeFormError::EmptyMesh)?;
@@ -485,31 +551,42 @@ pub fn design_shells(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Vec<
     if distinct.is_empty() {
         return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
     }
-    let members: Vec<cluster::Member> = distinct
+    Ok(Generated { frame, prepared, user_rays, distinct })
+}
+
+/// Step 5: indices into `g.distinct` of `opts.candidates` diverse shells.
+fn choose(g: &Generated, opts: &FreeFormOptions) -> Vec<usize> {
+    let members: Vec<cluster::Member> = g
+        .distinct
         .iter()
-        .map(|g| cluster::Member { target: g.target, target_size: prepared[g.target].eligible.len(), triangles: &g.triangles })
+        .map(|d| cluster::Member { target: d.target, target_size: g.prepared[d.target].eligible.len(), triangles: &d.triangles })
         .collect();
-    let chosen = cluster::choose_diverse(&members, opts.candidates, opts.seed);
-    let to_world = frame.to_world();
-    let world_meshes: Vec<Mesh> = prepared.iter().map(|p| p.target.mesh.transformed(&to_world)).collect();
-    Ok(chosen
-        .into_iter()
-        .map(|i| {
-            let g = &distinct[i];
-            let p = &prepared[g.target];
-            let mut free: Vec<[f64; 6]> = p.intrinsic.iter().map(|t| twist_array(t)).collect();
-            free.extend(user_rays.iter().map(twist_array));
+    cluster::choose_diverse(&members, opts.candidates, opts.seed)
+}
+
+/// The chosen shells in world units.
+fn finish(g: &Generated, chosen: &[usize]) -> Vec<ShellCandidate> {
+    let to_world = g.frame.to_world();
+    let mut world_meshes: Vec<Option<Mesh>> = vec![None; g.prepared.len()];
+    chosen
+        .iter()
+        .map(|&i| {
+            let d = &g.distinct[i];
+            let p = &g.prepared[d.target];
+            let mesh = world_meshes[d.target].get_or_insert_with(|| p.target.mesh.transformed(&to_world)).clone();
+            let mut free: Vec<[f64; 6]> = p.intrinsic.iter().map(twist_array).collect();
+            free.extend(g.user_rays.iter().map(twist_array));
             ShellCandidate {
                 target: p.target.kind,
-                target_mesh: world_meshes[g.target].clone(),
-                triangles: g.triangles.clone(),
-                holdability: g.holdability,
-                seed_triangle: g.seed_triangle,
-                weights: g.weights,
+                target_mesh: mesh,
+                triangles: d.triangles.clone(),
+                holdability: d.holdability,
+                seed_triangle: d.seed_triangle,
+                weights: d.weights,
                 free_motions: free,
             }
         })
-        .collect())
+        .collect()
 }
 
 fn twist_array(t: &Twist) -> [f64; 6] {
