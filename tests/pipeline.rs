@@ -195,9 +195,10 @@ fn the_demo_writes_a_print_ready_connector() {
 
 #[test]
 fn an_object_with_nothing_free_gets_a_split_shell_whose_parts_each_come_off() {
-    // A potted-meat can held all round (no free direction), beside a desk board's edge.
+    // A 60 x 40 x 30 mm ellipsoid held all round (no free direction), beside a desk board's edge.
     let d = tempfile::tempdir().unwrap();
-    let mesh = common::shared_mesh("public/meatcan.obj");
+    let mesh = d.path().join("ellipsoid.obj");
+    std::fs::write(&mesh, ellipsoid_obj([30.0, 20.0, 15.0], 32, 16)).unwrap();
     let job_text = format!(
         r#"units = "mm"
 safety_factor = 3.0
@@ -209,13 +210,12 @@ seed = 3
 name = "can"
 role = "held"
 mesh = "{}"
-mesh_units = "cm"
 mass_kg = 0.3
 holder = "free_form"
 [[object]]
 name = "desk"
 role = "base"
-shape = {{ type = "box_edge", point = [0, 90, 0], edge = [1, 0, 0], outward = [0, -1, 0], up = [0, 0, 1], thickness = 18 }}
+shape = {{ type = "box_edge", point = [0, 60, 0], edge = [1, 0, 0], outward = [0, -1, 0], up = [0, 0, 1], thickness = 18 }}
 "#,
         mesh.display()
     );
@@ -246,4 +246,41 @@ shape = {{ type = "box_edge", point = [0, 90, 0], edge = [1, 0, 0], outward = [0
         let stl = autoconnect::mesh::io::load(&rel(&out, &c["files"]["stl"])).unwrap();
         assert!(check::inspect(&stl).printable());
     }
+}
+
+/// A closed UV ellipsoid (semi-axes `r`, mm) as OBJ text, outward-facing.
+fn ellipsoid_obj(r: [f64; 3], around: usize, rings: usize) -> String {
+    use std::f64::consts::PI;
+    let mut v = vec![[0.0, 0.0, r[2]]];
+    for i in 1..rings {
+        let th = PI * i as f64 / rings as f64;
+        for j in 0..around {
+            let ph = 2.0 * PI * j as f64 / around as f64;
+            v.push([r[0] * th.sin() * ph.cos(), r[1] * th.sin() * ph.sin(), r[2] * th.cos()]);
+        }
+    }
+    v.push([0.0, 0.0, -r[2]]);
+    let ring = |i: usize, j: usize| 1 + i * around + j % around;
+    let mut f = Vec::new();
+    for j in 0..around {
+        f.push([0, ring(0, j), ring(0, j + 1)]);
+    }
+    for i in 0..rings - 2 {
+        for j in 0..around {
+            f.push([ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)]);
+            f.push([ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)]);
+        }
+    }
+    let last = v.len() - 1;
+    for j in 0..around {
+        f.push([ring(rings - 2, j), last, ring(rings - 2, j + 1)]);
+    }
+    let mut s = String::from("# ellipsoid, mm\n");
+    for p in &v {
+        s += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+    }
+    for t in &f {
+        s += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    s
 }
