@@ -182,7 +182,7 @@ pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result
     let f_req = load.required_force_n();
     let t_req = load.required_torque_nm();
     let v_ref = volume::volume_mm3(kind, fit, &to_x(&vec![1.0; d])).max(1.0);
-    let evals = std::cell::Cell::new(0usize);
+    let evals = std::sync::atomic::AtomicUsize::new(0);
     let g_force = |u: &[f64]| ip.force.eval(&args(&to_x(u))).value;
     let g_torque = |u: &[f64]| ip.torque.eval(&args(&to_x(u))).value;
     // Constraints as c(u) >= 0, normalised by the requirement; a small margin keeps the
@@ -196,14 +196,14 @@ pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result
             g_torque(u) / t_req - 1.0 - MARGIN
         }
     };
-    let cons: Vec<&dyn cobyla::Func<()>> = vec![&c_force, &c_torque];
     let bounds = vec![(0.0, 1.0); d];
     let feasible = |u: &[f64]| g_force(u) >= f_req && (t_req <= 1e-12 || g_torque(u) >= t_req);
     // One COBYLA run on the volume faceted with `facets` (the grip constraints do not depend on
     // faceting).
     let run = |u0: &[f64], rho: f64, facets: u32, maxfun: usize| -> Vec<f64> {
+        let cons: Vec<&dyn cobyla::Func<()>> = vec![&c_force, &c_torque];
         let objective = |u: &[f64], _: &mut ()| -> f64 {
-            evals.set(evals.get() + 1);
+            evals.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             volume::volume_mm3_fn(kind, fit, &to_x(u), facets) / v_ref
         };
         let stop = cobyla::StopTols { ftol_rel: 1e-6, ..Default::default() };
@@ -214,19 +214,22 @@ pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (kind as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     // Phase 1: the 20 seeded starts on a coarsely faceted volume (the exact faceted volume costs
     // up to ~0.2 ms per call; its minimiser moves by far less than the bounds' resolution).
-    let mut coarse: Vec<(f64, Vec<f64>)> = Vec::new();
-    for _ in 0..STARTS {
-        let u0: Vec<f64> = (0..d).map(|_| rng.gen_range(0.0..1.0)).collect();
-        let u = run(&u0, 0.25, COARSE_FACETS, 300);
-        if feasible(&u) {
-            coarse.push((volume::volume_mm3_fn(kind, fit, &to_x(&u), COARSE_FACETS), u));
-        }
-    }
+    // The starts are drawn in order from the seeded stream, then run in parallel (each run is
+    // deterministic, so the result does not depend on the thread count).
+    let starts: Vec<Vec<f64>> = (0..STARTS).map(|_| (0..d).map(|_| rng.gen_range(0.0..1.0)).collect()).collect();
+    use rayon::prelude::*;
+    let mut coarse: Vec<(f64, Vec<f64>)> = starts
+        .par_iter()
+        .map(|u0| run(u0, 0.25, COARSE_FACETS, 300))
+        .filter(|u| feasible(u))
+        .map(|u| (volume::volume_mm3_fn(kind, fit, &to_x(&u), COARSE_FACETS), u))
+        .collect();
     coarse.sort_by(|a, b| a.0.total_cmp(&b.0));
     // Phase 2: polish the best few on the volume exactly as the module renders it.
     let mut best: Option<(f64, Vec<f64>)> = None;
-    for (_, u0) in coarse.iter().take(POLISHED) {
-        for u in [run(u0, 0.02, volume::DEFAULT_FN, 150), u0.clone()] {
+    let polished: Vec<[Vec<f64>; 2]> = coarse.par_iter().take(POLISHED).map(|(_, u0)| [run(u0, 0.02, volume::DEFAULT_FN, 150), u0.clone()]).collect();
+    for pair in polished {
+        for u in pair {
             if feasible(&u) {
                 let v = volume::volume_mm3(kind, fit, &to_x(&u));
                 if best.as_ref().is_none_or(|b| v < b.0) {
@@ -268,7 +271,7 @@ pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result
         required_torque_nm: t_req,
         clamped,
         warnings,
-        evaluations: evals.get(),
+        evaluations: evals.load(std::sync::atomic::Ordering::Relaxed),
     })
 }
 
