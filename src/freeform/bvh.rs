@@ -77,16 +77,8 @@ impl TriangleBvh {
         let tris: Vec<[P3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.corners(t)).collect();
         let face_normals: Vec<V3> = (0..tris.len()).map(|t| mesh.normal(t)).collect();
         // Exact-position weld for connectivity.
-        let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
-        let vid: Vec<u32> = mesh
-            .vertices
-            .iter()
-            .map(|p| {
-                let n = ids.len() as u32;
-                *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
-            })
-            .collect();
-        let mut vertex_normals = vec![V3::zeros(); ids.len()];
+        let (vid, id_count) = mesh.position_ids();
+        let mut vertex_normals = vec![V3::zeros(); id_count];
         let mut edge_sum: HashMap<(u32, u32), V3> = HashMap::new();
         let corner_ids: Vec<[u32; 3]> =
             mesh.triangles.iter().map(|t| [vid[t[0] as usize], vid[t[1] as usize], vid[t[2] as usize]]).collect();

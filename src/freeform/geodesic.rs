@@ -19,15 +19,7 @@ pub struct DualGraph {
 impl DualGraph {
     /// Builds the dual graph of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
-        let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
-        let vid: Vec<u32> = mesh
-            .vertices
-            .iter()
-            .map(|p| {
-                let n = ids.len() as u32;
-                *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
-            })
-            .collect();
+        let (vid, _) = mesh.position_ids();
         let mut edges: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
         for (t, tri) in mesh.triangles.iter().enumerate() {
             for k in 0..3 {

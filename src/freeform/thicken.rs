@@ -135,16 +135,7 @@ const BLEND_REACH: f64 = 1.5;
 impl SurfaceRegion {
     /// Builds the region from a triangle set; `smoothing` is the radius (mm) of the smoothing.
     pub(crate) fn new(object: &Mesh, shell: &[usize], smoothing: f64) -> Self {
-        let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
-        let vid: Vec<u32> = object
-            .vertices
-            .iter()
-            .map(|p| {
-                let n = ids.len() as u32;
-                *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
-            })
-            .collect();
-        let nv = ids.len();
+        let (vid, nv) = object.position_ids();
         let mut pos = vec![Point3::origin(); nv];
         for (i, p) in object.vertices.iter().enumerate() {
             pos[vid[i] as usize] = *p;

@@ -78,6 +78,22 @@ impl Aabb {
 }
 
 impl Mesh {
+    /// Ids of the distinct vertex positions (bit-exact): `ids[i]` is vertex `i`'s position id,
+    /// ids numbered in first-seen order; also returns how many there are. Used for
+    /// connectivity where duplicated corners (STL soups, seams) must count as one vertex.
+    pub fn position_ids(&self) -> (Vec<u32>, usize) {
+        let mut seen: std::collections::HashMap<[u64; 3], u32> = std::collections::HashMap::new();
+        let ids = self
+            .vertices
+            .iter()
+            .map(|p| {
+                let n = seen.len() as u32;
+                *seen.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
+            })
+            .collect();
+        (ids, seen.len())
+    }
+
     /// Builds a mesh from positions and triangles.
     pub fn new(vertices: Vec<Point3<f64>>, triangles: Vec<[u32; 3]>) -> Self {
         Mesh { vertices, triangles }
