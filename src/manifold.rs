@@ -680,6 +680,16 @@ impl Solid {
     where
         F: Fn([f64; 3]) -> f64 + Sync,
     {
+        Self::level_set_within(sdf, bounds, edge_length, level, -1.0)
+    }
+
+    /// [`Solid::level_set`] with every output vertex within `tolerance` of the true surface
+    /// (root finding along the grid edge, more `sdf` calls); a non-positive tolerance keeps
+    /// manifold's linear interpolation between the two nearest grid values.
+    pub fn level_set_within<F>(sdf: F, bounds: Aabb, edge_length: f64, level: f64, tolerance: f64) -> Result<Solid>
+    where
+        F: Fn([f64; 3]) -> f64 + Sync,
+    {
         const OP: &str = "level_set";
         let size = bounds.size();
         if bounds.is_empty() || !finite3(bounds.min.coords.as_slice()) || !finite3(bounds.max.coords.as_slice()) {
@@ -734,7 +744,7 @@ impl Solid {
                 b,
                 edge_length,
                 level,
-                -1.0,
+                if tolerance.is_finite() { tolerance } else { -1.0 },
                 &ctx as *const Ctx<F> as *mut c_void,
             );
             sys::manifold_delete_box(b);

@@ -329,7 +329,7 @@ fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, toward: &Point3<f64
     use rayon::prelude::*;
     let solids: Vec<Result<Mesh, String>> = shells
         .par_iter()
-        .map(|s| freeform::thicken::solidify(&s.target_mesh, &s.triangles, &sopts).map_err(|e| e.to_string()))
+        .map(|s| freeform::thicken::solidify_candidate(mesh, s, &sopts).map_err(|e| e.to_string()))
         .collect();
     // With nothing free the shell wraps the object and cannot be put on: split it (user planes,
     // else symmetry / principal planes) into parts that each come off, joined by snap-fits.

@@ -10,7 +10,7 @@
 //! The meshes are found as `shared/meshes/public` beside the checkout or in one of its
 //! ancestors (`../shared` from a worktree); a missing mesh is skipped with a printed note.
 
-use super::thicken::{solidify, ShellSolidOptions};
+use super::thicken::{solidify_candidate, ShellSolidOptions};
 use super::{choose, finish, generate, FreeFormOptions};
 use crate::mesh::{io::load, Mesh};
 use anyhow::{Context, Result};
@@ -86,7 +86,7 @@ pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> Re
         for rep in 0..reps {
             let t = Instant::now();
             for (i, s) in shells.iter().enumerate() {
-                if let Err(e) = solidify(&s.target_mesh, &s.triangles, &solid_opts) {
+                if let Err(e) = solidify_candidate(&mesh, s, &solid_opts) {
                     if rep == 0 {
                         failed.push(format!("#{i} {:?}: {e}", s.target));
                     }
@@ -108,5 +108,39 @@ mod tests {
     #[ignore]
     fn print_freeform_bench_rows() {
         super::bench_rows(1, &mut |stage, input, ms, target| eprintln!("{stage:<28} {input:<44} {ms:>10.1} ms   {target}")).unwrap();
+    }
+}
+
+#[cfg(test)]
+mod profile {
+    /// Thickens the chosen shells of one mesh (env `PROFILE_MESH`, default mug) one by one with
+    /// timings; run with `AUTOCONNECT_TRACE=1 cargo test --release --lib profile_thicken --
+    /// --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn profile_thicken() {
+        use super::*;
+        let want = std::env::var("PROFILE_MESH").unwrap_or_else(|_| "mug".into());
+        let dir = shared_public_dir().expect("shared meshes");
+        let (_, file, scale, rot) = MESHES.iter().copied().find(|m| m.0 == want).expect("known mesh");
+        let mesh = load_bench_mesh(&dir, file, scale, rot).unwrap();
+        let opts = FreeFormOptions { free_directions: vec![Vector3::z()], generated: 40, candidates: 9, ..Default::default() };
+        let g = generate(&mesh, &opts).unwrap();
+        let chosen = choose(&g, &opts);
+        let shells = finish(&g, &chosen);
+        let limit: usize = std::env::var("PROFILE_SHELLS").ok().and_then(|v| v.parse().ok()).unwrap_or(usize::MAX);
+        for (i, s) in shells.iter().enumerate().take(limit) {
+            eprintln!("shell {i} {:?}", s.target);
+            let t = Instant::now();
+            let r = solidify_candidate(&mesh, s, &ShellSolidOptions::default());
+            eprintln!(
+                "shell {i} {:?} ({} of {} tris): {:.0} ms, {}",
+                s.target,
+                s.triangles.len(),
+                s.target_mesh.triangles.len(),
+                t.elapsed().as_secs_f64() * 1e3,
+                r.map(|m| format!("{} tris", m.triangles.len())).unwrap_or_else(|e| e.to_string())
+            );
+        }
     }
 }

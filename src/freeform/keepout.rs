@@ -9,22 +9,21 @@
 //! result stays watertight); [`push_clear`] finally moves the few vertices still short of the
 //! clearance out onto it.
 
-use super::bvh::TriangleBvh;
+use super::distance::TargetDistance;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 use std::collections::HashSet;
 
-/// Signed distance to the object with the robust sign, or `None` beyond `max`.
-fn signed(bvh: &TriangleBvh, p: &Point3<f64>, max: f64) -> Option<(f64, Point3<f64>)> {
-    let n = bvh.nearest(p, max)?;
-    Some((if bvh.is_outside(p, &n) { n.distance } else { -n.distance }, n.point))
+/// Signed distance to the target and the nearest point, or `None` beyond `max`.
+fn signed(bvh: &TargetDistance, p: &Point3<f64>, max: f64) -> Option<(f64, Point3<f64>)> {
+    bvh.signed(p, max).map(|(d, n)| (d, n.point))
 }
 
 /// Points of `solid` where it crosses the object or where a vertex or triangle centre comes
 /// closer than `min_gap` to it (inside counts as closer).
-pub(crate) fn violations(bvh: &TriangleBvh, solid: &Mesh, min_gap: f64) -> Vec<Point3<f64>> {
+pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Vec<Point3<f64>> {
     let sd: Vec<f64> = solid.vertices.par_iter().map(|p| signed(bvh, p, f64::INFINITY).map_or(f64::INFINITY, |s| s.0)).collect();
     let unsigned: Vec<f64> = sd.iter().map(|d| d.abs()).collect();
     let mut out: Vec<Point3<f64>> =
@@ -40,7 +39,7 @@ pub(crate) fn violations(bvh: &TriangleBvh, solid: &Mesh, min_gap: f64) -> Vec<P
             }
             let centre = solid.barycentre(t);
             let close = signed(bvh, &centre, min_gap).is_some_and(|s| s.0 < min_gap);
-            (close || bvh.hits_swept_triangle(&c, &Vector3::zeros())).then_some(centre)
+            (close || bvh.bvh.hits_swept_triangle(&c, &Vector3::zeros())).then_some(centre)
         })
         .collect();
     out.extend(tris);
@@ -51,7 +50,7 @@ pub(crate) fn violations(bvh: &TriangleBvh, solid: &Mesh, min_gap: f64) -> Vec<P
 /// to the object but not deeper inside it than `depth` (meshed at `resolution`).
 pub(crate) fn carve(
     solid: &Solid,
-    bvh: &TriangleBvh,
+    bvh: &TargetDistance,
     points: &[Point3<f64>],
     clearance: f64,
     resolution: f64,
@@ -79,7 +78,7 @@ pub(crate) fn carve(
                     None => -cap,
                 }
             };
-            Solid::level_set(field, bounds, resolution, 0.0).ok().filter(|s| !s.is_empty())
+            Solid::level_set_within(field, bounds, resolution, 0.0, super::thicken::vertex_tolerance(clearance)).ok().filter(|s| !s.is_empty())
         })
         .collect();
     if pieces.is_empty() {
@@ -93,16 +92,16 @@ pub(crate) fn carve(
 /// Moves every vertex closer than `0.9 * clearance` to the object (or inside it) out along the
 /// direction away from its nearest object point until it is `clearance` away. Returns how many
 /// vertices moved.
-pub(crate) fn push_clear(bvh: &TriangleBvh, mesh: &mut Mesh, clearance: f64) -> usize {
+pub(crate) fn push_clear(bvh: &TargetDistance, mesh: &mut Mesh, clearance: f64) -> usize {
     let moves: Vec<(usize, Point3<f64>)> = mesh
         .vertices
         .par_iter()
         .enumerate()
         .filter_map(|(v, p)| {
-            let n = bvh.nearest(p, 0.9 * clearance)?;
+            let n = bvh.bvh.nearest(p, 0.9 * clearance)?;
             let outside = bvh.is_outside(p, &n);
             let away = if outside { p - n.point } else { n.point - p };
-            let dir = away.try_normalize(1e-12).or_else(|| bvh.pseudo_normal(&n).try_normalize(1e-12))?;
+            let dir = away.try_normalize(1e-12).or_else(|| bvh.bvh.pseudo_normal(&n).try_normalize(1e-12))?;
             Some((v, n.point + dir * clearance))
         })
         .collect();

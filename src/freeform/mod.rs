@@ -32,6 +32,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod cluster;
+mod distance;
 pub mod free_motion;
 pub mod geodesic;
 pub mod growth;
@@ -168,6 +169,8 @@ pub struct ShellCandidate {
     pub weights: [f64; 3],
     /// Free motions kept free (unit-box frame, omega first): intrinsic ones, then the user's.
     pub free_motions: Vec<[f64; 6]>,
+    /// For a shell on the extrusion target: the unit direction (world) the object leaves along.
+    pub sweep_direction: Option<Vector3<f64>>,
 }
 
 /// Why no shells could be designed.
@@ -432,6 +435,8 @@ struct Generated {
     prepared: Vec<Prepared>,
     user_rays: Vec<Twist>,
     distinct: Vec<Grown>,
+    /// The free direction the extrusion target was built along (world = unit-box frame axes).
+    sweep: Option<Vector3<f64>>,
 }
 
 /// The smallest prefix of `order` whose normalised holdability reaches `threshold`, with that
@@ -551,7 +556,7 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     if distinct.is_empty() {
         return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
     }
-    Ok(Generated { frame, prepared, user_rays, distinct })
+    Ok(Generated { frame, prepared, user_rays, distinct, sweep: opts.free_directions.first().map(|d| d.normalize()) })
 }
 
 /// Step 5: indices into `g.distinct` of `opts.candidates` diverse shells.
@@ -584,6 +589,7 @@ fn finish(g: &Generated, chosen: &[usize]) -> Vec<ShellCandidate> {
                 seed_triangle: d.seed_triangle,
                 weights: d.weights,
                 free_motions: free,
+                sweep_direction: if p.target.kind == TargetKind::Extrusion { g.sweep } else { None },
             }
         })
         .collect()

@@ -53,7 +53,7 @@ pub fn hull_target(unit: &Mesh) -> Result<Target, HullError> {
 }
 
 /// Triangles projected along `d` into a 2-D grid, for vertical ray queries.
-struct RayGrid<'a> {
+pub(crate) struct RayGrid<'a> {
     mesh: &'a Mesh,
     e1: Vector3<f64>,
     e2: Vector3<f64>,
@@ -66,7 +66,8 @@ struct RayGrid<'a> {
 }
 
 impl<'a> RayGrid<'a> {
-    fn new(mesh: &'a Mesh, d: Vector3<f64>) -> Self {
+    /// Bins `mesh`'s triangles by their projection along the unit direction `d`.
+    pub(crate) fn new(mesh: &'a Mesh, d: Vector3<f64>) -> Self {
         let helper = if d.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         let e1 = d.cross(&helper).normalize();
         let e2 = d.cross(&e1);
@@ -97,7 +98,7 @@ impl<'a> RayGrid<'a> {
     }
 
     /// Heights (along `d`) where the line through `q` parallel to `d` crosses the mesh.
-    fn crossings(&self, q: &Point3<f64>) -> Vec<f64> {
+    pub(crate) fn crossings(&self, q: &Point3<f64>) -> Vec<f64> {
         let (u, v) = (self.e1.dot(&q.coords), self.e2.dot(&q.coords));
         let (fi, fj) = ((u - self.lo.0) / self.cell, (v - self.lo.1) / self.cell);
         if fi < 0.0 || fj < 0.0 || fi as usize >= self.nx || fj as usize >= self.ny {

@@ -22,6 +22,7 @@
 //! value, so those grid points cost one pruned BVH descent each.
 
 use super::bvh::{Nearest, TriangleBvh};
+use super::distance::TargetDistance;
 use super::keepout;
 use super::refine::refine_near_boundary;
 use crate::manifold::{ManifoldError, Solid};
@@ -343,7 +344,47 @@ fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Res
 /// short of the clearance pushed out onto it. Components smaller than 2 % of the largest are
 /// dropped; the cavity of a shell wrapping the object fully is kept.
 pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
+    solidify_against(object, None, shell_triangles, opts)
+}
+
+/// [`solidify`] for a shell on the extrusion target `target` of `object` along `direction`
+/// (see [`super::targets`]): an open surface, so "inside" is decided exactly as "inside the
+/// region the object sweeps while leaving along `direction`" ([`super::distance`]).
+pub fn solidify_on_extrusion(
+    target: &Mesh,
+    object: &Mesh,
+    direction: &Vector3<f64>,
+    shell_triangles: &[usize],
+    opts: &ShellSolidOptions,
+) -> Result<Mesh, SolidError> {
+    if object.triangles.is_empty() {
+        return Err(SolidError::BadObject("it has no triangles".into()));
+    }
+    let Some(d) = direction.try_normalize(1e-12).filter(|d| d.iter().all(|x| x.is_finite())) else {
+        return Err(SolidError::BadOption { name: "direction", value: direction.norm(), fix: "must be a finite non-zero vector".into() });
+    };
+    solidify_against(target, Some((object, d)), shell_triangles, opts)
+}
+
+/// Thickens a designed shell (world mm) of `object`: on its own target, with the extrusion
+/// target's exact inside test when the shell lies on it.
+pub fn solidify_candidate(object: &Mesh, shell: &super::ShellCandidate, opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
+    match shell.sweep_direction {
+        Some(d) => solidify_on_extrusion(&shell.target_mesh, object, &d, &shell.triangles, opts),
+        None => solidify(&shell.target_mesh, &shell.triangles, opts),
+    }
+}
+
+fn solidify_against(
+    object: &Mesh,
+    swept: Option<(&Mesh, Vector3<f64>)>,
+    shell_triangles: &[usize],
+    opts: &ShellSolidOptions,
+) -> Result<Mesh, SolidError> {
     check_inputs(object, shell_triangles, opts)?;
+    let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
+    let t0 = std::time::Instant::now();
+    let lap = |what: &str| if trace { eprintln!("[thicken] {what}: {:.0} ms", t0.elapsed().as_secs_f64() * 1e3) };
     let (surface, patch) = if opts.smoothing > 0.0 {
         let target = (0.5 * opts.smoothing).max(opts.resolution_mm);
         let r = refine_near_boundary(object, shell_triangles, target, 2.0 * opts.smoothing + target, MAX_REFINED_TRIANGLES);
@@ -352,24 +393,37 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
     } else {
         (object.clone(), shell_triangles.to_vec())
     };
-    let bvh = TriangleBvh::with_robust_signs(&surface);
+    lap("refined");
+    let bvh = match swept {
+        None => TargetDistance::closed(&surface),
+        Some((obj, d)) => TargetDistance::swept(&surface, obj, &d, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.resolution_mm),
+    };
+    lap("bvh");
     let region = SurfaceRegion::new(&surface, &patch, opts.smoothing);
+    lap("region");
     // Marching tetrahedra may snap two sheets onto one position where the field's zero sets
     // nearly touch (a manifold mesh by index, not by position, which slicers reject); such
     // coincidences depend on the grid, so a shifted grid is tried before giving up.
     let mut last = String::new();
     for shift in [0.0, 0.37, 0.61] {
         let mut solid = shell_level_set(&bvh, &region, &surface, opts, shift * opts.resolution_mm)?;
+        lap("level set");
         // Where the grid could not resolve the object (features thinner than a cell), carve the
         // clearance out of the solid on finer grids.
-        let min_gap = 0.75 * opts.clearance_mm;
+        // The verification's bound (`verify::ClearanceReport::ok`): vertices are root-found onto
+        // the clearance surface, so only chords across unresolved features fall short of it.
+        let min_gap = 0.5 * opts.clearance_mm;
         let mut fine = 0.5 * opts.resolution_mm;
         for _ in 0..5 {
             let bad = keepout::violations(&bvh, &solid.to_mesh(), min_gap);
+            lap(&format!("violations: {}", bad.len()));
             if bad.is_empty() {
                 break;
             }
             solid = keepout::carve(&solid, &bvh, &bad, opts.clearance_mm + 0.1 * fine, fine, 0.5 * opts.resolution_mm)?;
+            if trace {
+                lap(&format!("carved at {fine} ({} tris)", solid.to_mesh().triangles.len()));
+            }
             fine = fine.max(0.1 * opts.resolution_mm);
             fine *= 0.5;
         }
@@ -379,6 +433,7 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
         }
         keepout::push_clear(&bvh, &mut mesh, opts.clearance_mm);
         unpinch(&mut mesh, 1e-3);
+        lap("pushed");
         match crate::mesh::check::inspect(&mesh).problems() {
             None => return Ok(mesh),
             Some(p) => last = p,
@@ -446,9 +501,15 @@ fn unpinch(mesh: &mut Mesh, offset: f64) {
     }
 }
 
+/// How far (mm) a mesher's vertex may lie from the true surface: a tenth of the clearance
+/// (within 5 um .. 50 um), so the inner face keeps the clearance at every vertex.
+pub(crate) fn vertex_tolerance(clearance_mm: f64) -> f64 {
+    (0.1 * clearance_mm).clamp(0.005, 0.05)
+}
+
 /// Meshes the shell field (see the module docs) with manifold's level set.
 fn shell_level_set(
-    bvh: &TriangleBvh,
+    dist: &TargetDistance,
     region: &SurfaceRegion,
     object: &Mesh,
     opts: &ShellSolidOptions,
@@ -479,20 +540,20 @@ fn shell_level_set(
     let first_corners: Vec<Point3<f64>> = object.triangles.iter().map(|t| object.vertices[t[0] as usize]).collect();
     let field = |q: [f64; 3]| -> f64 {
         let p = Point3::new(q[0], q[1], q[2]);
-        let Some(n) = bvh.nearest(&p, reach) else {
+        let Some(n) = dist.bvh.nearest(&p, reach) else {
             return -margin;
         };
-        let outside = bvh.is_outside(&p, &n);
-        let phi = if outside { n.distance } else { -n.distance };
+        let phi = dist.phi(&p, &n);
+        let outside = phi >= 0.0;
         let layer = 0.5 * t - (phi - mid).abs();
         if layer <= -margin {
             return layer;
         }
         let g = region.at(n.triangle, &n.bary);
-        let g = if g.abs() > band || !outside { g } else { region.in_space(bvh, &p, &n, &first_corners) };
+        let g = if g.abs() > band || !outside { g } else { region.in_space(&dist.bvh, &p, &n, &first_corners) };
         layer.min(g)
     };
-    Ok(Solid::level_set(field, bounds, res, 0.0)?)
+    Ok(Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm))?)
 }
 
 #[cfg(test)]

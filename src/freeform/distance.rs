@@ -1,0 +1,153 @@
+//! Signed distance to the surface a shell is thickened against.
+//!
+//! For a closed target (the object itself, its convex hull) the sign comes from the BVH
+//! (pseudo-normals, or winding counts where a scan crosses itself). The extrusion target is an
+//! open surface (floor + walls of the region `S` the object sweeps while leaving along `d`), on
+//! which pseudo-normal signs are meaningless near its gaps and open top. There the sign is
+//! exact instead: `p` lies in `S` exactly when the line through `p` along `d` enters the object
+//! at or below `p`'s height, which one vertical-ray query on the object answers.
+
+use super::bvh::{Nearest, TriangleBvh};
+use super::targets::RayGrid;
+use crate::mesh::Mesh;
+use nalgebra::{Point3, Vector3};
+
+/// Distance to a thickening target with the sign that fits its kind (see the module doc).
+pub(crate) struct TargetDistance<'a> {
+    /// The target's triangles (nearest points for the patch region, normals, triangle tests).
+    pub bvh: TriangleBvh,
+    /// For an extrusion target: vertical rays on the object, the direction it leaves along, and
+    /// the rest of the swept region's boundary that the target leaves out (see [`Self::swept`]).
+    swept: Option<Swept<'a>>,
+}
+
+struct Swept<'a> {
+    rays: RayGrid<'a>,
+    d: Vector3<f64>,
+    rest: TriangleBvh,
+}
+
+impl<'a> TargetDistance<'a> {
+    /// A closed target surface: sign by pseudo-normals, winding counts where it crosses itself.
+    pub(crate) fn closed(target: &Mesh) -> Self {
+        TargetDistance { bvh: TriangleBvh::with_robust_signs(target), swept: None }
+    }
+
+    /// The extrusion target `target` of `object` along `direction`: inside means inside the
+    /// region `S` the object sweeps while leaving along `direction`. The target covers only
+    /// part of `S`'s boundary (its floor skips the object's slightly upward-facing scan facets,
+    /// its walls stand only on the outline and stop at the object's top), so distances are
+    /// taken to the nearest of the target, the object and the walls swept up from every contour
+    /// edge of the object (where its facets turn from facing against `direction` to along it)
+    /// to `extend_mm` above its top. `S`'s boundary lies in that union and the union in `S`,
+    /// so outside `S` the distance is exact.
+    pub(crate) fn swept(target: &Mesh, object: &'a Mesh, direction: &Vector3<f64>, extend_mm: f64) -> Self {
+        let d = direction.normalize();
+        let mut rest = object.clone();
+        rest.append(&contour_walls(object, &d, extend_mm));
+        TargetDistance {
+            bvh: TriangleBvh::new(target),
+            swept: Some(Swept { rays: RayGrid::new(object, d), d, rest: TriangleBvh::new(&rest) }),
+        }
+    }
+
+    /// True when `p` lies outside the target's volume (`n`: its nearest target point).
+    pub(crate) fn is_outside(&self, p: &Point3<f64>, n: &Nearest) -> bool {
+        match &self.swept {
+            None => self.bvh.is_outside(p, n),
+            Some(s) => {
+                let h = s.d.dot(&p.coords);
+                s.rays.crossings(p).iter().all(|&z| z > h)
+            }
+        }
+    }
+
+    /// Signed distance of `p` (negative inside) whose nearest target point is `n`.
+    pub(crate) fn phi(&self, p: &Point3<f64>, n: &Nearest) -> f64 {
+        let mut dist = n.distance;
+        if let Some(s) = &self.swept {
+            if let Some(m) = s.rest.nearest(p, dist) {
+                dist = dist.min(m.distance);
+            }
+        }
+        if self.is_outside(p, n) {
+            dist
+        } else {
+            -dist
+        }
+    }
+
+    /// Signed distance (negative inside) and nearest target point of `p`, or `None` when no
+    /// target point lies within `max`.
+    pub(crate) fn signed(&self, p: &Point3<f64>, max: f64) -> Option<(f64, Nearest)> {
+        let n = self.bvh.nearest(p, max)?;
+        Some((self.phi(p, &n), n))
+    }
+}
+
+/// One quad per contour edge of `object` along `d` (an edge whose two facets face to opposite
+/// sides of `d`, or an open edge), from the edge along `d` to `extend` past the object's top.
+fn contour_walls(object: &Mesh, d: &Vector3<f64>, extend: f64) -> Mesh {
+    let mut out = Mesh::default();
+    if object.vertices.is_empty() {
+        return out;
+    }
+    let top = object.vertices.iter().map(|p| d.dot(&p.coords)).fold(f64::NEG_INFINITY, f64::max) + extend.max(0.0);
+    let (vid, _) = object.position_ids();
+    let mut faces: std::collections::HashMap<(u32, u32), (u32, u32, Vec<f64>)> = std::collections::HashMap::new();
+    for (t, tri) in object.triangles.iter().enumerate() {
+        let facing = object.normal(t).dot(d);
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            let key = (vid[a as usize].min(vid[b as usize]), vid[a as usize].max(vid[b as usize]));
+            faces.entry(key).or_insert_with(|| (a, b, Vec::new())).2.push(facing);
+        }
+    }
+    let mut edges: Vec<(u32, u32)> = faces
+        .values()
+        .filter(|(_, _, f)| f.len() != 2 || f[0] * f[1] <= 0.0)
+        .map(|(a, b, _)| (*a.min(b), *a.max(b)))
+        .collect();
+    edges.sort_unstable();
+    for (a, b) in edges {
+        let (pa, pb) = (object.vertices[a as usize], object.vertices[b as usize]);
+        let (ha, hb) = (top - d.dot(&pa.coords), top - d.dot(&pb.coords));
+        let k = out.vertices.len() as u32;
+        out.vertices.extend([pa, pb, pb + d * hb, pa + d * ha]);
+        out.triangles.push([k, k + 1, k + 2]);
+        out.triangles.push([k, k + 2, k + 3]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::freeform::targets::extrusion_target;
+
+    fn cube() -> Mesh {
+        let v = |x: f64, y: f64, z: f64| Point3::new(x, y, z);
+        let vertices = vec![v(0., 0., 0.), v(1., 0., 0.), v(1., 1., 0.), v(0., 1., 0.), v(0., 0., 1.), v(1., 0., 1.), v(1., 1., 1.), v(0., 1., 1.)];
+        let triangles = vec![
+            [0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+            [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7],
+        ];
+        Mesh { vertices, triangles }
+    }
+
+    #[test]
+    fn swept_sign_is_inside_above_the_object_and_outside_beside_and_below_it() {
+        let c = cube();
+        let t = extrusion_target(&c, &Vector3::z());
+        let dist = TargetDistance::swept(&t.mesh, &c, &Vector3::z(), 5.0);
+        let sign = |x: f64, y: f64, z: f64| dist.signed(&Point3::new(x, y, z), 10.0).map(|s| s.0).unwrap();
+        assert!(sign(0.5, 0.5, 0.5) < 0.0, "inside the object");
+        assert!(sign(0.5, 0.5, 3.0) < 0.0, "above it: in the swept region");
+        assert!(sign(0.5, 0.5, -0.3) > 0.0, "below it");
+        let beside = sign(1.2, 0.5, 0.5);
+        assert!((beside - 0.2).abs() < 1e-9, "beside it: the wall's distance, {beside}");
+        // Above the top, beside the swept region: the extended wall's distance, not the top edge's.
+        let above = sign(1.2, 0.5, 3.0);
+        assert!((above - 0.2).abs() < 1e-9, "above the top: {above}");
+    }
+}
