@@ -77,12 +77,60 @@ impl<'a> TargetDistance<'a> {
         }
     }
 
-    /// Signed distance (negative inside) and nearest target point of `p`, or `None` when no
-    /// target point lies within `max`.
-    pub(crate) fn signed(&self, p: &Point3<f64>, max: f64) -> Option<(f64, Nearest)> {
-        let n = self.bvh.nearest(p, max)?;
-        Some((self.phi(p, &n), n))
+    /// Signed distance of `p` (negative inside) to the whole boundary (the target and, for an
+    /// extrusion, the rest of the swept region's boundary), or `None` when nothing lies within
+    /// `max`.
+    pub(crate) fn signed(&self, p: &Point3<f64>, max: f64) -> Option<f64> {
+        self.closest(p, max).map(|c| if c.outside { c.distance } else { -c.distance })
     }
+
+    /// The nearest boundary point of `p` within `max` (see [`Self::signed`]).
+    pub(crate) fn closest(&self, p: &Point3<f64>, max: f64) -> Option<Closest> {
+        let on_target = self.bvh.nearest(p, max);
+        let (n, tree) = match (&self.swept, on_target) {
+            (None, n) => (n?, &self.bvh),
+            (Some(s), n) => {
+                let bound = n.as_ref().map_or(max, |n| n.distance);
+                match (s.rest.nearest(p, bound), n) {
+                    (Some(m), Some(n)) if m.distance < n.distance => (m, &s.rest),
+                    (_, Some(n)) => (n, &self.bvh),
+                    (Some(m), None) => (m, &s.rest),
+                    (None, None) => return None,
+                }
+            }
+        };
+        let outside = self.is_outside(p, &n);
+        Some(Closest { point: n.point, distance: n.distance, outside, normal: tree.pseudo_normal(&n) })
+    }
+
+    /// Every vertex of the boundary's triangles (see [`Self::signed`]).
+    pub(crate) fn boundary_vertices(&self) -> Vec<Point3<f64>> {
+        let mut out: Vec<Point3<f64>> = (0..self.bvh.len()).flat_map(|t| *self.bvh.triangle(t)).collect();
+        if let Some(s) = &self.swept {
+            out.extend((0..s.rest.len()).flat_map(|t| *s.rest.triangle(t)));
+        }
+        out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z)));
+        out.dedup();
+        out
+    }
+
+    /// True when the triangle `tri` touches or crosses the boundary (see [`Self::signed`]).
+    pub(crate) fn hits_triangle(&self, tri: &[Point3<f64>; 3]) -> bool {
+        self.bvh.hits_swept_triangle(tri, &Vector3::zeros())
+            || self.swept.as_ref().is_some_and(|s| s.rest.hits_swept_triangle(tri, &Vector3::zeros()))
+    }
+}
+
+/// A nearest boundary point (see [`TargetDistance::closest`]).
+pub(crate) struct Closest {
+    /// The point.
+    pub point: Point3<f64>,
+    /// Its distance from the query point.
+    pub distance: f64,
+    /// The query point lies outside.
+    pub outside: bool,
+    /// The boundary's pseudo-normal there (a fallback direction away from it).
+    pub normal: Vector3<f64>,
 }
 
 /// One quad per contour edge of `object` along `d` (an edge whose two facets face to opposite
@@ -140,7 +188,7 @@ mod tests {
         let c = cube();
         let t = extrusion_target(&c, &Vector3::z());
         let dist = TargetDistance::swept(&t.mesh, &c, &Vector3::z(), 5.0);
-        let sign = |x: f64, y: f64, z: f64| dist.signed(&Point3::new(x, y, z), 10.0).map(|s| s.0).unwrap();
+        let sign = |x: f64, y: f64, z: f64| dist.signed(&Point3::new(x, y, z), 10.0).unwrap();
         assert!(sign(0.5, 0.5, 0.5) < 0.0, "inside the object");
         assert!(sign(0.5, 0.5, 3.0) < 0.0, "above it: in the swept region");
         assert!(sign(0.5, 0.5, -0.3) > 0.0, "below it");

@@ -9,6 +9,7 @@
 //! result stays watertight); [`push_clear`] finally moves the few vertices still short of the
 //! clearance out onto it.
 
+use super::bvh::TriangleBvh;
 use super::distance::TargetDistance;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
@@ -16,13 +17,14 @@ use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 use std::collections::HashSet;
 
-/// Signed distance to the target and the nearest point, or `None` beyond `max`.
-fn signed(bvh: &TargetDistance, p: &Point3<f64>, max: f64) -> Option<(f64, Point3<f64>)> {
-    bvh.signed(p, max).map(|(d, n)| (d, n.point))
+/// Signed distance to the boundary, or `None` beyond `max`.
+fn signed(bvh: &TargetDistance, p: &Point3<f64>, max: f64) -> Option<(f64, ())> {
+    bvh.signed(p, max).map(|d| (d, ()))
 }
 
 /// Points of `solid` where it crosses the object or where a vertex or triangle centre comes
-/// closer than `min_gap` to it (inside counts as closer).
+/// closer than `min_gap` to it (inside counts as closer), and object vertices closer than
+/// `min_gap` to the solid's surface.
 pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Vec<Point3<f64>> {
     let sd: Vec<f64> = solid.vertices.par_iter().map(|p| signed(bvh, p, f64::INFINITY).map_or(f64::INFINITY, |s| s.0)).collect();
     let unsigned: Vec<f64> = sd.iter().map(|d| d.abs()).collect();
@@ -39,10 +41,15 @@ pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Ve
             }
             let centre = solid.barycentre(t);
             let close = signed(bvh, &centre, min_gap).is_some_and(|s| s.0 < min_gap);
-            (close || bvh.bvh.hits_swept_triangle(&c, &Vector3::zeros())).then_some(centre)
+            (close || bvh.hits_triangle(&c)).then_some(centre)
         })
         .collect();
     out.extend(tris);
+    // Boundary vertices (scan spikes) that a solid face passes too close to.
+    let tree = TriangleBvh::new(solid);
+    let spikes: Vec<Point3<f64>> =
+        bvh.boundary_vertices().into_par_iter().filter(|q| tree.nearest(q, min_gap).is_some()).collect();
+    out.extend(spikes);
     out
 }
 
@@ -98,10 +105,9 @@ pub(crate) fn push_clear(bvh: &TargetDistance, mesh: &mut Mesh, clearance: f64) 
         .par_iter()
         .enumerate()
         .filter_map(|(v, p)| {
-            let n = bvh.bvh.nearest(p, 0.9 * clearance)?;
-            let outside = bvh.is_outside(p, &n);
-            let away = if outside { p - n.point } else { n.point - p };
-            let dir = away.try_normalize(1e-12).or_else(|| bvh.bvh.pseudo_normal(&n).try_normalize(1e-12))?;
+            let n = bvh.closest(p, 0.9 * clearance)?;
+            let away = if n.outside { p - n.point } else { n.point - p };
+            let dir = away.try_normalize(1e-12).or_else(|| n.normal.try_normalize(1e-12))?;
             Some((v, n.point + dir * clearance))
         })
         .collect();

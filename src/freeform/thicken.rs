@@ -538,22 +538,79 @@ fn shell_level_set(
     // sign (the blend differs from it by at most about twice the blend's reach).
     let band = 2.0 * (BLEND_REACH + 1.0) * reach + res;
     let first_corners: Vec<Point3<f64>> = object.triangles.iter().map(|t| object.vertices[t[0] as usize]).collect();
+    // The field can only be positive within the blend's reach of a triangle touching the
+    // region; elsewhere (most of the box: the object's inside, the far side) it answers a
+    // constant negative value without any distance query.
+    let active = ActiveCells::new(object, region, &bounds, BLEND_REACH * reach + res, (2.0 * reach).max(4.0 * res));
     let field = |q: [f64; 3]| -> f64 {
         let p = Point3::new(q[0], q[1], q[2]);
+        if !active.contains(&p) {
+            return -margin;
+        }
         let Some(n) = dist.bvh.nearest(&p, reach) else {
             return -margin;
         };
+        let g = region.at(n.triangle, &n.bary);
+        if g < -band {
+            return -margin;
+        }
         let phi = dist.phi(&p, &n);
         let outside = phi >= 0.0;
         let layer = 0.5 * t - (phi - mid).abs();
         if layer <= -margin {
             return layer;
         }
-        let g = region.at(n.triangle, &n.bary);
         let g = if g.abs() > band || !outside { g } else { region.in_space(&dist.bvh, &p, &n, &first_corners) };
         layer.min(g)
     };
     Ok(Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm))?)
+}
+
+/// A coarse grid over the mesher's box marking the cells within some distance of a triangle
+/// that touches the patch region.
+struct ActiveCells {
+    origin: Point3<f64>,
+    cell: f64,
+    dims: [usize; 3],
+    on: Vec<bool>,
+}
+
+impl ActiveCells {
+    fn new(object: &Mesh, region: &SurfaceRegion, bounds: &Aabb, within: f64, cell: f64) -> Self {
+        let size = bounds.max - bounds.min;
+        let dims = [0, 1, 2].map(|k| ((size[k] / cell).ceil() as usize).max(1));
+        let mut on = vec![false; dims[0] * dims[1] * dims[2]];
+        let index = |x: f64, k: usize| (((x - bounds.min[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        for tri in 0..object.triangles.len() {
+            if !region.touches(tri) {
+                continue;
+            }
+            let c = object.corners(tri);
+            let lo = [0, 1, 2].map(|k| index(c.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - within, k));
+            let hi = [0, 1, 2].map(|k| index(c.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + within, k));
+            for i in lo[0]..=hi[0] {
+                for j in lo[1]..=hi[1] {
+                    for l in lo[2]..=hi[2] {
+                        on[(i * dims[1] + j) * dims[2] + l] = true;
+                    }
+                }
+            }
+        }
+        ActiveCells { origin: bounds.min, cell, dims, on }
+    }
+
+    fn contains(&self, p: &Point3<f64>) -> bool {
+        let mut idx = [0usize; 3];
+        for k in 0..3 {
+            let f = ((p[k] - self.origin[k]) / self.cell).floor();
+            if f < 0.0 || f as usize >= self.dims[k] {
+                // Outside the box: the mesher clamps there, the field is negative anyway.
+                return false;
+            }
+            idx[k] = f as usize;
+        }
+        self.on[(idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2]]
+    }
 }
 
 #[cfg(test)]
