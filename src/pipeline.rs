@@ -321,11 +321,7 @@ fn shell_options(job: &Job, scene: &Scene, o: &PlacedObject, toward: &Point3<f64
     let opts = freeform_options(job, scene, o);
     let shells = freeform::design_shells(mesh, &opts)
         .map_err(|source| PipelineError::FreeForm { job: job.display_name(), object: o.name.clone(), source })?;
-    let sopts = freeform::thicken::ShellSolidOptions {
-        thickness_mm: o.section.shell_thickness_mm,
-        clearance_mm: o.section.clearance_mm,
-        ..Default::default()
-    };
+    let sopts = freeform::thicken::ShellSolidOptions::for_object(mesh, o.section.shell_thickness_mm, o.section.clearance_mm);
     use rayon::prelude::*;
     let solids: Vec<Result<Mesh, String>> = shells
         .par_iter()

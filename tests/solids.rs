@@ -214,8 +214,23 @@ fn a_plane_that_leaves_a_part_locked_on_the_object_gives_a_clear_error() {
     let e = split_solid(&s, &solid, &[plane, missing], &SplitOptions::default()).unwrap_err();
     assert!(matches!(e, SolidError::NoSplitPlane { tried: 2, .. }), "{e}");
     let msg = e.to_string();
-    assert!(msg.contains("part 1 cannot come off") && msg.contains("misses the solid"), "{msg}");
+    // The big part wraps past the equator: either clearing its way off would cut away most of
+    // it, or what is left has no wall at the cut for the snap-fits.
+    assert!(msg.contains("misses the solid"), "{msg}");
+    assert!(msg.contains("plane 0: part 1 cannot come off") || msg.contains("plane 0: only"), "{msg}");
     let zero = SplitPlane { point: nalgebra::Point3::origin(), normal: Vector3::zeros() };
     assert!(matches!(split_solid(&s, &solid, &[zero], &SplitOptions::default()), Err(SolidError::BadPlane(_))));
 }
 
+
+#[test]
+fn a_fully_wrapped_real_can_splits_into_parts_that_each_come_off_despite_its_scan_bumps() {
+    // The potted-meat can scan (cm): its walls are bumpy at the clearance's scale and its lids
+    // have rims, so no half slides off a plain cut; each half's path is cleared first.
+    let can = io::load(&common::shared_mesh("public/meatcan.obj")).unwrap().transformed(&Matrix4::new_scaling(10.0));
+    let t = Instant::now();
+    let solid = full_wrap(&can);
+    let planes = default_split_planes(&can);
+    let parts = check_parts(&can, &solid, &planes);
+    eprintln!("meat can: wrap + split in {:?}; removal {:?} / {:?}", t.elapsed(), parts[0].removal, parts[1].removal);
+}

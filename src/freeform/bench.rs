@@ -80,7 +80,7 @@ pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> Re
         }
         row("freeform: cluster", &format!("{name}: {} distinct shells", g.distinct.len()), median(cl_ms), "-");
         let shells = finish(&g, &chosen);
-        let solid_opts = ShellSolidOptions::default();
+        let solid_opts = ShellSolidOptions::for_object(&mesh, 3.0, 0.2);
         let mut th_ms = Vec::new();
         let mut failed: Vec<String> = Vec::new();
         for rep in 0..reps {
@@ -132,7 +132,7 @@ mod profile {
         for (i, s) in shells.iter().enumerate().take(limit) {
             eprintln!("shell {i} {:?}", s.target);
             let t = Instant::now();
-            let r = solidify_candidate(&mesh, s, &ShellSolidOptions::default());
+            let r = solidify_candidate(&mesh, s, &ShellSolidOptions::for_object(&mesh, 3.0, 0.2));
             eprintln!(
                 "shell {i} {:?} ({} of {} tris): {:.0} ms, {}",
                 s.target,

@@ -9,7 +9,7 @@
 
 use super::bvh::{Nearest, TriangleBvh};
 use super::targets::RayGrid;
-use crate::mesh::Mesh;
+use crate::mesh::{Aabb, Mesh};
 use nalgebra::{Point3, Vector3};
 
 /// Distance to a thickening target with the sign that fits its kind (see the module doc).
@@ -43,38 +43,47 @@ impl<'a> TargetDistance<'a> {
     /// so outside `S` the distance is exact.
     pub(crate) fn swept(target: &Mesh, object: &'a Mesh, direction: &Vector3<f64>, extend_mm: f64) -> Self {
         let d = direction.normalize();
+        let rays = RayGrid::new(object, d);
         let mut rest = object.clone();
         rest.append(&contour_walls(object, &d, extend_mm));
-        TargetDistance {
-            bvh: TriangleBvh::new(target),
-            swept: Some(Swept { rays: RayGrid::new(object, d), d, rest: TriangleBvh::new(&rest) }),
+        if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+            eprintln!("[distance] swept boundary: {} object + {} wall triangles", object.triangles.len(), rest.triangles.len() - object.triangles.len());
         }
+        TargetDistance { bvh: TriangleBvh::new(target), swept: Some(Swept { rays, d, rest: TriangleBvh::new(&rest) }) }
+    }
+
+    /// The region `object` sweeps along `direction` (no target of its own): for clearing the
+    /// path of a part that moves off the object along `-direction`.
+    pub(crate) fn swept_region(object: &'a Mesh, direction: &Vector3<f64>, extend_mm: f64) -> Self {
+        TargetDistance::swept(&Mesh::default(), object, direction, extend_mm)
+    }
+
+    /// For an extrusion: true when `p` lies in the swept region (false for a closed target).
+    pub(crate) fn in_swept_region(&self, p: &Point3<f64>) -> bool {
+        self.swept.as_ref().is_some_and(|s| {
+            let h = s.d.dot(&p.coords);
+            s.rays.crossings(p).iter().any(|&z| z <= h)
+        })
     }
 
     /// True when `p` lies outside the target's volume (`n`: its nearest target point).
     pub(crate) fn is_outside(&self, p: &Point3<f64>, n: &Nearest) -> bool {
         match &self.swept {
             None => self.bvh.is_outside(p, n),
-            Some(s) => {
-                let h = s.d.dot(&p.coords);
-                s.rays.crossings(p).iter().all(|&z| z > h)
-            }
+            Some(_) => !self.in_swept_region(p),
         }
     }
 
-    /// Signed distance of `p` (negative inside) whose nearest target point is `n`.
-    pub(crate) fn phi(&self, p: &Point3<f64>, n: &Nearest) -> f64 {
+    /// Unsigned distance of `p` to the whole boundary (see [`Self::signed`]); `n` is its
+    /// nearest target point.
+    pub(crate) fn distance(&self, p: &Point3<f64>, n: &Nearest) -> f64 {
         let mut dist = n.distance;
         if let Some(s) = &self.swept {
             if let Some(m) = s.rest.nearest(p, dist) {
                 dist = dist.min(m.distance);
             }
         }
-        if self.is_outside(p, n) {
-            dist
-        } else {
-            -dist
-        }
+        dist
     }
 
     /// Signed distance of `p` (negative inside) to the whole boundary (the target and, for an
@@ -114,6 +123,24 @@ impl<'a> TargetDistance<'a> {
         out
     }
 
+    /// The corners of every boundary triangle (see [`Self::signed`]) that comes within `radius`
+    /// of one of `points`, each once.
+    pub(crate) fn triangles_near(&self, points: &[Point3<f64>], radius: f64) -> Vec<[Point3<f64>; 3]> {
+        let mut out = Vec::new();
+        let mut trees = vec![&self.bvh];
+        if let Some(s) = &self.swept {
+            trees.push(&s.rest);
+        }
+        for tree in trees {
+            let mut hit = vec![false; tree.len()];
+            for p in points {
+                tree.for_each_within(p, radius, |t, _, _| hit[t] = true);
+            }
+            out.extend((0..tree.len()).filter(|&t| hit[t]).map(|t| *tree.triangle(t)));
+        }
+        out
+    }
+
     /// True when the triangle `tri` touches or crosses the boundary (see [`Self::signed`]).
     pub(crate) fn hits_triangle(&self, tri: &[Point3<f64>; 3]) -> bool {
         self.bvh.hits_swept_triangle(tri, &Vector3::zeros())
@@ -133,39 +160,102 @@ pub(crate) struct Closest {
     pub normal: Vector3<f64>,
 }
 
-/// One quad per contour edge of `object` along `d` (an edge whose two facets face to opposite
-/// sides of `d`, or an open edge), from the edge along `d` to `extend` past the object's top.
+/// Walls swept along `d` from the contour edges of `object` (an edge whose two facets face to
+/// opposite sides of `d`, or an open edge) to `extend` past the object's top. Each wall is cut
+/// into pieces about three edge lengths tall, so the tree over them stays tight.
 fn contour_walls(object: &Mesh, d: &Vector3<f64>, extend: f64) -> Mesh {
     let mut out = Mesh::default();
     if object.vertices.is_empty() {
         return out;
     }
-    let top = object.vertices.iter().map(|p| d.dot(&p.coords)).fold(f64::NEG_INFINITY, f64::max) + extend.max(0.0);
+    let hs: Vec<f64> = object.vertices.iter().map(|p| d.dot(&p.coords)).collect();
+    let top = hs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + extend.max(0.0);
     let (vid, _) = object.position_ids();
-    let mut faces: std::collections::HashMap<(u32, u32), (u32, u32, Vec<f64>)> = std::collections::HashMap::new();
+    let mut faces: std::collections::HashMap<(u32, u32), (u32, u32, Vec<usize>)> = std::collections::HashMap::new();
     for (t, tri) in object.triangles.iter().enumerate() {
-        let facing = object.normal(t).dot(d);
         for k in 0..3 {
             let (a, b) = (tri[k], tri[(k + 1) % 3]);
             let key = (vid[a as usize].min(vid[b as usize]), vid[a as usize].max(vid[b as usize]));
-            faces.entry(key).or_insert_with(|| (a, b, Vec::new())).2.push(facing);
+            faces.entry(key).or_insert_with(|| (a, b, Vec::new())).2.push(t);
         }
     }
     let mut edges: Vec<(u32, u32)> = faces
         .values()
-        .filter(|(_, _, f)| f.len() != 2 || f[0] * f[1] <= 0.0)
+        .filter(|(_, _, f)| {
+            let n: Vec<Vector3<f64>> = f.iter().map(|&t| object.normal(t)).collect();
+            if n.len() == 2 && n[0].dot(d) * n[1].dot(d) > 0.0 {
+                return false;
+            }
+            true
+        })
         .map(|(a, b, _)| (*a.min(b), *a.max(b)))
         .collect();
     edges.sort_unstable();
     for (a, b) in edges {
         let (pa, pb) = (object.vertices[a as usize], object.vertices[b as usize]);
+        let piece = (3.0 * (pb - pa).norm()).max(2.0);
         let (ha, hb) = (top - d.dot(&pa.coords), top - d.dot(&pb.coords));
-        let k = out.vertices.len() as u32;
-        out.vertices.extend([pa, pb, pb + d * hb, pa + d * ha]);
-        out.triangles.push([k, k + 1, k + 2]);
-        out.triangles.push([k, k + 2, k + 3]);
+        let rows = ((ha.max(hb) / piece).ceil() as usize).max(1);
+        let k0 = out.vertices.len() as u32;
+        for r in 0..=rows {
+            let f = r as f64 / rows as f64;
+            out.vertices.push(pa + d * (ha * f));
+            out.vertices.push(pb + d * (hb * f));
+        }
+        for r in 0..rows as u32 {
+            let (i, j) = (k0 + 2 * r, k0 + 2 * r + 2);
+            out.triangles.push([i, i + 1, j + 1]);
+            out.triangles.push([i, j + 1, j]);
+        }
     }
     out
+}
+
+/// A coarse grid over a mesher's box marking the cells within some distance of given boxes:
+/// a field that can only be positive near them answers a constant elsewhere, without queries.
+pub(crate) struct ActiveCells {
+    origin: Point3<f64>,
+    cell: f64,
+    dims: [usize; 3],
+    on: Vec<bool>,
+}
+
+impl ActiveCells {
+    /// Cells of size `cell` over `bounds` within `within` of one of `boxes`.
+    pub(crate) fn around(boxes: impl Iterator<Item = Aabb>, bounds: &Aabb, within: f64, cell: f64) -> Self {
+        let size = bounds.max - bounds.min;
+        let dims = [0, 1, 2].map(|k| ((size[k] / cell).ceil() as usize).max(1));
+        let mut on = vec![false; dims[0] * dims[1] * dims[2]];
+        let index = |x: f64, k: usize| (((x - bounds.min[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        for b in boxes {
+            if b.is_empty() {
+                continue;
+            }
+            let lo = [0, 1, 2].map(|k| index(b.min[k] - within, k));
+            let hi = [0, 1, 2].map(|k| index(b.max[k] + within, k));
+            for i in lo[0]..=hi[0] {
+                for j in lo[1]..=hi[1] {
+                    for l in lo[2]..=hi[2] {
+                        on[(i * dims[1] + j) * dims[2] + l] = true;
+                    }
+                }
+            }
+        }
+        ActiveCells { origin: bounds.min, cell, dims, on }
+    }
+
+    /// True when `p` lies in a marked cell (false outside the box).
+    pub(crate) fn contains(&self, p: &Point3<f64>) -> bool {
+        let mut idx = [0usize; 3];
+        for k in 0..3 {
+            let f = ((p[k] - self.origin[k]) / self.cell).floor();
+            if f < 0.0 || f as usize >= self.dims[k] {
+                return false;
+            }
+            idx[k] = f as usize;
+        }
+        self.on[(idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2]]
+    }
 }
 
 #[cfg(test)]

@@ -4,29 +4,24 @@
 //! thinner than a grid cell (fins, lips and slivers of scanned meshes) can be swallowed by the
 //! solid, and the mesher's linear interpolation can pull vertices a fraction of a cell towards
 //! the object. [`violations`] finds every place where the meshed solid crosses the object or
-//! comes closer than a gap; [`carve`] subtracts from the solid, around those places only, the
-//! object dilated by the clearance, meshed on a grid four times finer (manifold booleans, so the
-//! result stays watertight); [`push_clear`] finally moves the few vertices still short of the
-//! clearance out onto it.
+//! comes closer than a gap; [`carve_hulls`] subtracts from the solid, around those places only,
+//! the nearby boundary triangles grown by the clearance (exact convex solids, manifold booleans,
+//! so the result stays watertight); [`push_clear`] finally moves the few vertices still short of
+//! the clearance out onto it.
 
 use super::bvh::TriangleBvh;
 use super::distance::TargetDistance;
 use crate::manifold::{ManifoldError, Solid};
-use crate::mesh::{Aabb, Mesh};
+use crate::mesh::Mesh;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
-use std::collections::HashSet;
 
-/// Signed distance to the boundary, or `None` beyond `max`.
-fn signed(bvh: &TargetDistance, p: &Point3<f64>, max: f64) -> Option<(f64, ())> {
-    bvh.signed(p, max).map(|d| (d, ()))
-}
 
-/// Points of `solid` where it crosses the object or where a vertex or triangle centre comes
-/// closer than `min_gap` to it (inside counts as closer), and object vertices closer than
-/// `min_gap` to the solid's surface.
+/// Points of `solid` where it crosses the object or where a vertex comes closer than `min_gap`
+/// to it (inside counts as closer), and object vertices closer than `min_gap` to the solid's
+/// surface.
 pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Vec<Point3<f64>> {
-    let sd: Vec<f64> = solid.vertices.par_iter().map(|p| signed(bvh, p, f64::INFINITY).map_or(f64::INFINITY, |s| s.0)).collect();
+    let sd: Vec<f64> = solid.vertices.par_iter().map(|p| bvh.signed(p, f64::INFINITY).unwrap_or(f64::INFINITY)).collect();
     let unsigned: Vec<f64> = sd.iter().map(|d| d.abs()).collect();
     let mut out: Vec<Point3<f64>> =
         solid.vertices.iter().zip(&sd).filter(|(_, d)| **d < min_gap).map(|(p, _)| *p).collect();
@@ -39,59 +34,56 @@ pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Ve
             if dmin > longest + min_gap {
                 return None;
             }
-            let centre = solid.barycentre(t);
-            let close = signed(bvh, &centre, min_gap).is_some_and(|s| s.0 < min_gap);
-            (close || bvh.hits_triangle(&c)).then_some(centre)
+            // Crossings only: a chord passing near a sharp convex crease of the object while
+            // its corners keep the clearance is no overlap (the verification measures gaps at
+            // vertices, both ways, see `verify::ClearanceReport`).
+            bvh.hits_triangle(&c).then(|| solid.barycentre(t))
         })
         .collect();
-    out.extend(tris);
+    out.extend(tris.iter().copied());
     // Boundary vertices (scan spikes) that a solid face passes too close to.
     let tree = TriangleBvh::new(solid);
     let spikes: Vec<Point3<f64>> =
         bvh.boundary_vertices().into_par_iter().filter(|q| tree.nearest(q, min_gap).is_some()).collect();
+    if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+        let nv = out.len() - tris.len();
+        eprintln!("[keepout] violations: {nv} vertices, {} triangles, {} object vertices", tris.len(), spikes.len());
+    }
     out.extend(spikes);
     out
 }
 
-/// Subtracts from `solid`, in boxes around `points`, the set of points closer than `clearance`
-/// to the object but not deeper inside it than `depth` (meshed at `resolution`).
-pub(crate) fn carve(
-    solid: &Solid,
-    bvh: &TargetDistance,
-    points: &[Point3<f64>],
-    clearance: f64,
-    resolution: f64,
-    depth: f64,
-) -> Result<Solid, ManifoldError> {
-    let cell = (12.0 * resolution).max(2.0);
-    let cells: HashSet<(i64, i64, i64)> = points
-        .iter()
-        .map(|p| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64))
-        .collect();
-    let margin = clearance + 2.0 * resolution;
-    let pieces: Vec<Solid> = cells
-        .into_par_iter()
-        .filter_map(|(i, j, k)| {
-            let lo = Point3::new(i as f64 * cell, j as f64 * cell, k as f64 * cell);
-            let bounds = Aabb { min: lo - Vector3::repeat(margin), max: lo + Vector3::repeat(cell + margin) };
-            let cap = 4.0 * resolution;
-            let field = |q: [f64; 3]| -> f64 {
-                let p = Point3::new(q[0], q[1], q[2]);
-                // Only a band of the object's surface, from `depth` inside to the clearance
-                // outside: the solid never reaches deeper (its own field is negative there), and
-                // a band has far fewer triangles than the object's interior closed by the box.
-                match signed(bvh, &p, clearance + depth) {
-                    Some((d, _)) => (clearance - d).min(d + depth).min(cap),
-                    None => -cap,
-                }
-            };
-            Solid::level_set_within(field, bounds, resolution, 0.0, super::thicken::vertex_tolerance(clearance)).ok().filter(|s| !s.is_empty())
-        })
-        .collect();
-    if pieces.is_empty() {
+/// Subtracts from `solid` every point closer than `clearance` to a boundary triangle that
+/// comes within `radius` of one of `points`: each such triangle grown by the clearance (the
+/// convex hull of its corners, each surrounded by an icosahedron that contains the ball of that
+/// radius) is an exact convex solid, so thin features of the object that the grid missed are
+/// cut out without a finer grid. Pieces of the solid left stranded inside the object are
+/// crumbs for the caller to drop.
+pub(crate) fn carve_hulls(solid: &Solid, bvh: &TargetDistance, points: &[Point3<f64>], clearance: f64, radius: f64) -> Result<Solid, ManifoldError> {
+    let tris = bvh.triangles_near(points, radius);
+    if tris.is_empty() || clearance <= 0.0 {
         return Ok(solid.clone());
     }
-    let mut all = vec![solid.clone()];
+    // Icosahedron vertices; its inradius is 0.7947 of its circumradius.
+    let g = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut ico: Vec<Vector3<f64>> = Vec::with_capacity(12);
+    for a in [-1.0, 1.0] {
+        for b in [-g, g] {
+            ico.push(Vector3::new(0.0, a, b));
+            ico.push(Vector3::new(a, b, 0.0));
+            ico.push(Vector3::new(b, 0.0, a));
+        }
+    }
+    let scale = clearance / 0.7947 / ico[0].norm();
+    let pieces: Vec<Solid> = tris
+        .par_iter()
+        .filter_map(|tri| {
+            let pts: Vec<Point3<f64>> = tri.iter().flat_map(|c| ico.iter().map(move |v| c + v * scale)).collect();
+            Solid::hull_points(&pts).ok().filter(|h| !h.is_empty())
+        })
+        .collect();
+    let mut all = Vec::with_capacity(pieces.len() + 1);
+    all.push(solid.clone());
     all.extend(pieces);
     Solid::difference_all(&all)
 }

@@ -40,6 +40,9 @@ pub struct SnapSite {
     pub point: Point3<f64>,
     /// Unit outward direction in the plane.
     pub radial: Vector3<f64>,
+    /// How far inward (along `-radial`) the second part's outer wall lies at the hook's level
+    /// than at the site (a curved wall: a sphere below its equator); the arm hangs there.
+    pub inset: f64,
 }
 
 /// A box `[lo, hi]` given in the local frame `(radial, tangent, normal)` at `origin`.
@@ -68,17 +71,39 @@ pub fn joint(site: &SnapSite, normal: &Vector3<f64>, wall: f64, clearance: f64, 
     let hd = size.hook_depth.min(0.5 * wall);
     let hh = size.hook_height;
     let c = clearance;
+    // The second part's outer face at the hook's level, radially from the site.
+    let a = -site.inset;
     // Base: overlaps the first part's wall above the plane and carries the arm.
-    let base = local_box(o, &d, &e, &n, [-0.5 * wall, -w, 0.0], [c + t, w, l.min(2.0 * t + 2.0)])?;
+    let base = local_box(o, &d, &e, &n, [(-0.5 * wall).min(a + c), -w, 0.0], [a.max(0.0) + c + t, w, l.min(2.0 * t + 2.0)])?;
     // Arm: outside the second part's wall, with the clearance.
-    let arm = local_box(o, &d, &e, &n, [c, -w, -l], [c + t, w, 0.0])?;
+    let arm = local_box(o, &d, &e, &n, [a + c, -w, -l], [a + c + t, w, 0.0])?;
     // Hook at the tip, pointing inward into the slot.
-    let hook = local_box(o, &d, &e, &n, [-hd, -w, -l], [c + t, w, -l + hh])?;
+    let hook = local_box(o, &d, &e, &n, [a - hd, -w, -l], [a + c + t, w, -l + hh])?;
     let add = Solid::union_all(&[base, arm, hook])?;
     // Slot: the hook plus the clearance on every side, open to the outside; and the gap the
-    // arm needs above it.
-    let slot = local_box(o, &d, &e, &n, [-hd - c, -w - c, -l - c], [c + t + 1.0, w + c, -l + hh + c])?;
-    let relief = local_box(o, &d, &e, &n, [0.0, -w - c, -l - c], [c + t + 1.0, w + c, 0.0])?;
+    // arm needs from the hook up to the plane (through the second part's wall where it bulges
+    // out above the hook's level).
+    let slot = local_box(o, &d, &e, &n, [a - hd - c, -w - c, -l - c], [a.max(0.0) + c + t + 1.0, w + c, -l + hh + c])?;
+    let relief = local_box(o, &d, &e, &n, [a, -w - c, -l - c], [a.max(0.0) + c + t + 1.0, w + c, 0.0])?;
     let cut = slot.union(&relief)?;
     Ok((add, cut))
+}
+
+/// The parts of one joint that must lie in the parts' walls for it to work: the base's inner
+/// half, inside the first part's wall (it carries the arm), and the hook's tip, inside the
+/// second part's wall (it catches there). With their nominal volumes, for
+/// [`super::split`]'s engagement check on real, uneven walls.
+pub fn engagement_probes(site: &SnapSite, normal: &Vector3<f64>, wall: f64, size: &SnapFitSize) -> Result<[(Solid, f64); 2], ManifoldError> {
+    let n = normal.normalize();
+    let d = (site.radial - n * n.dot(&site.radial)).normalize();
+    let e = n.cross(&d);
+    let o = &site.point;
+    let (w, t, l) = (0.5 * size.width, size.thickness, size.length);
+    let hd = size.hook_depth.min(0.5 * wall);
+    let hh = size.hook_height;
+    let top = l.min(2.0 * t + 2.0);
+    let a = -site.inset;
+    let base = local_box(o, &d, &e, &n, [-0.5 * wall, -w, 0.0], [0.0, w, top])?;
+    let hook = local_box(o, &d, &e, &n, [a - hd, -w, -l], [a, w, -l + hh])?;
+    Ok([(base, 0.5 * wall * 2.0 * w * top), (hook, hd * 2.0 * w * hh)])
 }

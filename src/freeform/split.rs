@@ -9,11 +9,12 @@
 //! ([`crate::mesh::check`]) and clear of the object ([`super::verify::clearance_report`]).
 
 use super::bvh::TriangleBvh;
-use super::snapfit::{joint, SnapFitSize, SnapSite};
+use super::distance::{ActiveCells, TargetDistance};
+use super::snapfit::{engagement_probes, joint, SnapFitSize, SnapSite};
 use super::thicken::SolidError;
 use super::verify::{clearance_report, escape_distance, slides_out_with};
 use crate::manifold::Solid;
-use crate::mesh::{check, Mesh};
+use crate::mesh::{check, Aabb, Mesh};
 use nalgebra::{Matrix3, Point3, SymmetricEigen, Vector3};
 
 /// A cutting plane (world mm).
@@ -138,7 +139,7 @@ fn snap_sites(solid: &Mesh, point: &Point3<f64>, n: &Vector3<f64>, count: usize,
         if let Some(p) = best {
             let r = *p - point;
             let radial = dir.dot(&r);
-            sites.push(SnapSite { point: point + dir * radial, radial: dir });
+            sites.push(SnapSite { point: point + dir * radial, radial: dir, inset: 0.0 });
         }
     }
     sites
@@ -177,25 +178,65 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
             reasons.push(format!("plane {i} misses the solid"));
             continue;
         }
-        let (ma, mb) = (mesh_of(&a), mesh_of(&b));
-        let Some(da) = removal_direction(&ob, object, &ma, &n) else {
-            reasons.push(format!("plane {i}: part 0 cannot come off"));
-            continue;
-        };
-        let Some(db) = removal_direction(&ob, object, &mb, &-n) else {
-            reasons.push(format!("plane {i}: part 1 cannot come off"));
-            continue;
-        };
         let (mut a, mut b) = (a, b);
+        let (mut ma, mut mb) = (mesh_of(&a), mesh_of(&b));
+        // A half that no tested direction frees (a scan's bumps, a rim it wraps under) moves
+        // along the normal after everything in its way is cut off it.
+        let da = match removal_direction(&ob, object, &ma, &n) {
+            Some(d) => d,
+            None => match clear_path(object, &a, &n, opts.clearance_mm, wall_thickness(&ob, &ma)) {
+                Ok(cleared) => {
+                    a = cleared;
+                    ma = mesh_of(&a);
+                    n
+                }
+                Err(why) => {
+                    reasons.push(format!("plane {i}: part 0 cannot come off ({why})"));
+                    continue;
+                }
+            },
+        };
+        let db = match removal_direction(&ob, object, &mb, &-n) {
+            Some(d) => d,
+            None => match clear_path(object, &b, &-n, opts.clearance_mm, wall_thickness(&ob, &mb)) {
+                Ok(cleared) => {
+                    b = cleared;
+                    mb = mesh_of(&b);
+                    -n
+                }
+                Err(why) => {
+                    reasons.push(format!("plane {i}: part 1 cannot come off ({why})"));
+                    continue;
+                }
+            },
+        };
         if opts.snap_fits && opts.snap_count > 0 {
             let wall = wall_thickness(&ob, &ma);
-            let sites = snap_sites(solid, &plane.point, &n, opts.snap_count, 1.0);
+            let mut sites = snap_sites(solid, &plane.point, &n, opts.snap_count, 1.0);
+            let bb = TriangleBvh::new(&mb);
+            let hook_level = -opts.snap_size.length + 0.5 * opts.snap_size.hook_height;
+            for s in &mut sites {
+                s.inset = wall_inset(&bb, s, &n, hook_level, 2.0 * wall);
+            }
             let mut adds = vec![a.clone()];
             let mut cuts = vec![b.clone()];
             for s in &sites {
+                // On an uneven wall a site may sit where the wall is thin or turned away: keep
+                // only joints whose base sits in part 0's wall and whose hook catches in part 1's.
+                let [(base, base_v), (hook, hook_v)] = engagement_probes(s, &n, wall, &opts.snap_size)?;
+                let anchored = base.intersection(&a)?.volume() >= 0.5 * base_v;
+                let catches = hook.intersection(&b)?.volume() >= 0.5 * hook_v;
+                if !(anchored && catches) {
+                    continue;
+                }
                 let (add, cut) = joint(s, &n, wall, opts.clearance_mm, &opts.snap_size)?;
                 adds.push(add);
                 cuts.push(cut);
+            }
+            let engaged = adds.len() - 1;
+            if engaged < opts.snap_count.min(2) {
+                reasons.push(format!("plane {i}: only {engaged} of {} snap-fit sites have wall to anchor and catch in", sites.len()));
+                continue;
             }
             a = Solid::union_all(&adds)?;
             b = Solid::difference_all(&cuts)?;
@@ -226,6 +267,71 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
         }
     }
     Err(SolidError::NoSplitPlane { tried: planes.len(), reasons: if reasons.is_empty() { "no planes given".into() } else { reasons.join("; ") } })
+}
+
+/// How far inward from `site` the outer face of the part in `tree` lies at `level` along
+/// `normal` (negative when it lies outward), probed in 0.1 mm steps from `reach` outside to
+/// `reach` inside; 0 when no wall is found there.
+fn wall_inset(tree: &TriangleBvh, site: &SnapSite, normal: &Vector3<f64>, level: f64, reach: f64) -> f64 {
+    let start = site.point + normal * level;
+    let steps = (2.0 * reach / 0.1).ceil() as usize;
+    (0..=steps)
+        .map(|k| -reach + 0.1 * k as f64)
+        .find(|x| tree.contains(&(start - site.radial * *x)))
+        .unwrap_or(0.0)
+}
+
+/// Most of a half may be cut away to clear its path; beyond this share it no longer holds.
+const MAX_CLEARED_SHARE: f64 = 0.5;
+
+/// `part` without everything that would come within `clearance` of the object while the part
+/// moves off along `removal`: the object swept along `-removal` (the way it moves relative to
+/// the part), dilated by the clearance (plus a tenth of a millimetre for the mesher's chords),
+/// meshed near the part (whose walls are `wall` thick) on a 1 mm grid with vertices on the
+/// surface, and subtracted. Fails when nothing of the part, or less than half of it, is left.
+fn clear_path(object: &Mesh, part: &Solid, removal: &Vector3<f64>, clearance: f64, wall: f64) -> Result<Solid, String> {
+    let pm = part.to_mesh();
+    let pb = part.bounds();
+    let size = (pb.max - pb.min).norm();
+    let dist = TargetDistance::swept_region(object, &-removal, size);
+    let res = 1.0;
+    let gap = clearance + 0.1;
+    let cap = 2.0 * res;
+    let within = gap + cap + 0.5 * wall;
+    let bounds = Aabb { min: pb.min - Vector3::repeat(gap + cap), max: pb.max + Vector3::repeat(gap + cap) };
+    let boxes = (0..pm.triangles.len()).map(|t| {
+        let mut b = Aabb::empty();
+        pm.corners(t).iter().for_each(|p| b.grow(p));
+        b
+    });
+    let active = ActiveCells::around(boxes, &bounds, within, 4.0);
+    let field = |q: [f64; 3]| -> f64 {
+        let p = Point3::new(q[0], q[1], q[2]);
+        if !active.contains(&p) {
+            return -cap;
+        }
+        match dist.signed(&p, gap + cap) {
+            Some(d) => (gap - d).min(cap),
+            None => {
+                // Farther than the band from the boundary: inside the swept region or outside it.
+                if dist.in_swept_region(&p) {
+                    cap
+                } else {
+                    -cap
+                }
+            }
+        }
+    };
+    let keepout = Solid::level_set_within(field, bounds, res, 0.0, super::thicken::vertex_tolerance(clearance)).map_err(|e| e.to_string())?;
+    let cleared = if keepout.is_empty() { part.clone() } else { part.difference(&keepout).map_err(|e| e.to_string())? };
+    let (before, after) = (part.volume(), cleared.volume());
+    if cleared.is_empty() || after < (1.0 - MAX_CLEARED_SHARE) * before {
+        return Err(format!(
+            "clearing its path along the normal would cut away {:.0}% of it",
+            100.0 * (1.0 - after / before.max(1e-300))
+        ));
+    }
+    Ok(cleared)
 }
 
 /// Median distance from the part's outer vertices (farther than half the median from the object)

@@ -22,7 +22,7 @@
 //! value, so those grid points cost one pruned BVH descent each.
 
 use super::bvh::{Nearest, TriangleBvh};
-use super::distance::TargetDistance;
+use super::distance::{ActiveCells, TargetDistance};
 use super::keepout;
 use super::refine::refine_near_boundary;
 use crate::manifold::{ManifoldError, Solid};
@@ -45,6 +45,18 @@ pub struct ShellSolidOptions {
     pub resolution_mm: f64,
     /// Radius over which the patch boundary is smoothed, mm (0 keeps the triangle staircase).
     pub smoothing: f64,
+}
+
+impl ShellSolidOptions {
+    /// The default options with this wall and clearance, and a grid fitted to the object: 1 mm
+    /// up to 150 mm objects, then a 150th of the object's longest side (at most half the
+    /// thickness), so a boot-sized shell stays within a few hundred thousand triangles.
+    pub fn for_object(object: &Mesh, thickness_mm: f64, clearance_mm: f64) -> Self {
+        let b = object.bbox();
+        let longest = (0..3).map(|k| b.max[k] - b.min[k]).fold(0.0, f64::max);
+        let resolution_mm = (longest / 150.0).max(1.0).min(0.5 * thickness_mm.max(0.0));
+        ShellSolidOptions { thickness_mm, clearance_mm, resolution_mm, ..Default::default() }
+    }
 }
 
 impl Default for ShellSolidOptions {
@@ -340,8 +352,8 @@ fn check_inputs(object: &Mesh, shell: &[usize], opts: &ShellSolidOptions) -> Res
 /// solid lying between `clearance_mm` and `clearance_mm + thickness_mm` from the object's
 /// surface over the smoothed patch (which never extends past the chosen triangles). `object`
 /// should be closed and outward-oriented; where it crosses itself (scans) the inside test counts
-/// windings. Places the grid could not resolve are carved clear ([`super::keepout`]) and vertices
-/// short of the clearance pushed out onto it. Components smaller than 2 % of the largest are
+/// windings. Places the grid could not resolve are cut clear with exact convex pieces
+/// ([`super::keepout`]) and vertices short of the clearance pushed out onto it. Components smaller than 2 % of the largest are
 /// dropped; the cavity of a shell wrapping the object fully is kept.
 pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
     solidify_against(object, None, shell_triangles, opts)
@@ -413,19 +425,20 @@ fn solidify_against(
         // The verification's bound (`verify::ClearanceReport::ok`): vertices are root-found onto
         // the clearance surface, so only chords across unresolved features fall short of it.
         let min_gap = 0.5 * opts.clearance_mm;
-        let mut fine = 0.5 * opts.resolution_mm;
-        for _ in 0..5 {
+        for round in 0..4 {
             let bad = keepout::violations(&bvh, &solid.to_mesh(), min_gap);
             lap(&format!("violations: {}", bad.len()));
             if bad.is_empty() {
                 break;
             }
-            solid = keepout::carve(&solid, &bvh, &bad, opts.clearance_mm + 0.1 * fine, fine, 0.5 * opts.resolution_mm)?;
+            // Exact cuts around the boundary triangles near each violation, reaching a little
+            // farther each round; the clearance is widened by a tenth of the resolution so the
+            // new cut faces do not land right on the bound.
+            let radius = (1.5 + round as f64) * opts.resolution_mm + opts.clearance_mm;
+            solid = keepout::carve_hulls(&solid, &bvh, &bad, opts.clearance_mm + 0.1 * opts.resolution_mm, radius)?;
             if trace {
-                lap(&format!("carved at {fine} ({} tris)", solid.to_mesh().triangles.len()));
+                lap(&format!("carved round {round} ({} tris)", solid.num_tri()));
             }
-            fine = fine.max(0.1 * opts.resolution_mm);
-            fine *= 0.5;
         }
         let mut mesh = drop_crumbs(&solid);
         if mesh.is_empty() {
@@ -541,76 +554,55 @@ fn shell_level_set(
     // The field can only be positive within the blend's reach of a triangle touching the
     // region; elsewhere (most of the box: the object's inside, the far side) it answers a
     // constant negative value without any distance query.
-    let active = ActiveCells::new(object, region, &bounds, BLEND_REACH * reach + res, (2.0 * reach).max(4.0 * res));
+    let touching = (0..object.triangles.len()).filter(|&t| region.touches(t)).map(|t| {
+        let mut b = Aabb::empty();
+        object.corners(t).iter().for_each(|p| b.grow(p));
+        b
+    });
+    let active = ActiveCells::around(touching, &bounds, BLEND_REACH * reach + res, (0.5 * reach).max(2.0 * res));
+    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+    let counts: [AtomicU64; 5] = Default::default();
     let field = |q: [f64; 3]| -> f64 {
+        counts[0].fetch_add(1, Relaxed);
         let p = Point3::new(q[0], q[1], q[2]);
         if !active.contains(&p) {
             return -margin;
         }
+        counts[1].fetch_add(1, Relaxed);
         let Some(n) = dist.bvh.nearest(&p, reach) else {
             return -margin;
         };
+        counts[2].fetch_add(1, Relaxed);
         let g = region.at(n.triangle, &n.bary);
         if g < -band {
             return -margin;
         }
-        let phi = dist.phi(&p, &n);
-        let outside = phi >= 0.0;
+        counts[3].fetch_add(1, Relaxed);
+        if !dist.is_outside(&p, &n) {
+            // Inside: the layer term is below -clearance whatever the exact depth, and only the
+            // sign matters to the mesher's root finding here.
+            return -c - n.distance;
+        }
+        let phi = dist.distance(&p, &n);
+        let outside = true;
         let layer = 0.5 * t - (phi - mid).abs();
         if layer <= -margin {
             return layer;
         }
-        let g = if g.abs() > band || !outside { g } else { region.in_space(&dist.bvh, &p, &n, &first_corners) };
+        let g = if g.abs() > band || !outside {
+            g
+        } else {
+            counts[4].fetch_add(1, Relaxed);
+            region.in_space(&dist.bvh, &p, &n, &first_corners)
+        };
         layer.min(g)
     };
-    Ok(Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm))?)
-}
-
-/// A coarse grid over the mesher's box marking the cells within some distance of a triangle
-/// that touches the patch region.
-struct ActiveCells {
-    origin: Point3<f64>,
-    cell: f64,
-    dims: [usize; 3],
-    on: Vec<bool>,
-}
-
-impl ActiveCells {
-    fn new(object: &Mesh, region: &SurfaceRegion, bounds: &Aabb, within: f64, cell: f64) -> Self {
-        let size = bounds.max - bounds.min;
-        let dims = [0, 1, 2].map(|k| ((size[k] / cell).ceil() as usize).max(1));
-        let mut on = vec![false; dims[0] * dims[1] * dims[2]];
-        let index = |x: f64, k: usize| (((x - bounds.min[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
-        for tri in 0..object.triangles.len() {
-            if !region.touches(tri) {
-                continue;
-            }
-            let c = object.corners(tri);
-            let lo = [0, 1, 2].map(|k| index(c.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - within, k));
-            let hi = [0, 1, 2].map(|k| index(c.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + within, k));
-            for i in lo[0]..=hi[0] {
-                for j in lo[1]..=hi[1] {
-                    for l in lo[2]..=hi[2] {
-                        on[(i * dims[1] + j) * dims[2] + l] = true;
-                    }
-                }
-            }
-        }
-        ActiveCells { origin: bounds.min, cell, dims, on }
+    let solid = Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm));
+    if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+        let c: Vec<u64> = counts.iter().map(|c| c.load(Relaxed)).collect();
+        eprintln!("[thicken] field calls {} / active {} / near target {} / near patch {} / blended {}", c[0], c[1], c[2], c[3], c[4]);
     }
-
-    fn contains(&self, p: &Point3<f64>) -> bool {
-        let mut idx = [0usize; 3];
-        for k in 0..3 {
-            let f = ((p[k] - self.origin[k]) / self.cell).floor();
-            if f < 0.0 || f as usize >= self.dims[k] {
-                // Outside the box: the mesher clamps there, the field is negative anyway.
-                return false;
-            }
-            idx[k] = f as usize;
-        }
-        self.on[(idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2]]
-    }
+    Ok(solid?)
 }
 
 #[cfg(test)]
