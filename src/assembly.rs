@@ -7,7 +7,7 @@
 
 use crate::holders::optimize::HolderDesign;
 use crate::holders::table;
-use nalgebra::{Matrix4, Point3};
+use nalgebra::{Matrix4, Point3, Vector3};
 use serde::Serialize;
 
 const TEMPLATE: &str = include_str!("../templates/assembly.scad.tera");
@@ -95,6 +95,15 @@ pub enum RodEnd {
     Anchor(usize),
     /// A fixed world point.
     Point(Point3<f64>),
+    /// On the surface of a solid (shell, printed object): a ball of the rod's radius whose
+    /// centre, the rod's end, stands `rod_r - rod_embed` off the surface point along its
+    /// outward normal, so it sinks `rod_embed` into the solid whatever the rod's angle.
+    Surface {
+        /// The surface point (world mm).
+        point: Point3<f64>,
+        /// The solid's outward unit normal there.
+        normal: Vector3<f64>,
+    },
 }
 
 #[derive(Serialize)]
@@ -147,6 +156,7 @@ struct FixedEnd {
 struct RodCtx {
     from: String,
     to: String,
+    balls: Vec<String>,
 }
 
 /// Prefix of side `i` in variable names: `a` (held) or `b` (base).
@@ -215,19 +225,27 @@ pub fn assembly_scad(spec: &AssemblySpec) -> Result<String, tera::Error> {
     let mut fixed_ends = Vec::new();
     let mut rods = Vec::new();
     for (k, (a, b)) in spec.rod_ends.iter().enumerate() {
+        let mut balls = Vec::new();
         let mut end = |e: &RodEnd, which: &str| -> String {
+            let var = format!("rod{}_{which}", k + 1);
             match e {
                 RodEnd::Anchor(i) => format!("{}_end", prefix(*i)),
                 RodEnd::Point(p) => {
-                    let var = format!("rod{}_{which}", k + 1);
                     fixed_ends.push(FixedEnd { var: var.clone(), value: vec3(p) });
+                    var
+                }
+                RodEnd::Surface { point, normal } => {
+                    fixed_ends.push(FixedEnd { var: format!("{var}_on"), value: vec3(point) });
+                    fixed_ends.push(FixedEnd { var: format!("{var}_normal"), value: vec3(&Point3::from(*normal)) });
+                    fixed_ends.push(FixedEnd { var: var.clone(), value: format!("{var}_on + (rod_r - rod_embed) * {var}_normal") });
+                    balls.push(var.clone());
                     var
                 }
             }
         };
         let from = end(a, "from");
         let to = end(b, "to");
-        rods.push(RodCtx { from, to });
+        rods.push(RodCtx { from, to, balls });
     }
     uses.sort();
     uses.dedup();

@@ -533,26 +533,101 @@ fn segment_hits_mesh(m: &Mesh, a: &Point3<f64>, b: &Point3<f64>, end_gap: f64) -
     false
 }
 
-/// Attachment points on a solid for a rod towards `other`: the shortest rods whose segment
-/// stays clear of the objects, at least `spacing` apart, best first.
-fn solid_attachments(solid: &Mesh, other: &Point3<f64>, obstacles: &[&Mesh], spacing: f64, count: usize) -> Vec<Point3<f64>> {
-    let mut cands: Vec<(f64, Point3<f64>)> = solid.vertices.iter().map(|p| ((p - other).norm(), *p)).collect();
+/// True when the rod of radius `r` ending in a ball of that radius centred at `a` (standing off
+/// the solid) and running to `b` keeps `gap` from every obstacle: the ball (26 points) and rings
+/// of 16 points every half radius along the rod (up to one radius short of `b`, which sits on
+/// the other holder), against the obstacles' surfaces.
+fn rod_end_clear(trees: &[freeform::bvh::TriangleBvh], a: &Point3<f64>, b: &Point3<f64>, r: f64, gap: f64) -> bool {
+    let Some(axis) = (a - b).try_normalize(1e-12) else {
+        return false;
+    };
+    let u = if axis.x.abs() < 0.9 { Vector3::x().cross(&axis).normalize() } else { Vector3::y().cross(&axis).normalize() };
+    let v = axis.cross(&u);
+    let len = (b - a).norm();
+    let mut pts: Vec<Point3<f64>> = Vec::new();
+    for i in -1i32..=1 {
+        for j in -1i32..=1 {
+            for k in -1i32..=1 {
+                if let Some(d) = Vector3::new(i as f64, j as f64, k as f64).try_normalize(1e-12) {
+                    pts.push(a + d * r);
+                }
+            }
+        }
+    }
+    let mut back = 0.0;
+    while back <= (len - r).max(0.0) {
+        let c = a - axis * back;
+        pts.push(c);
+        pts.extend((0..16).map(|k| {
+            let phi = k as f64 * std::f64::consts::TAU / 16.0;
+            c + (u * phi.cos() + v * phi.sin()) * r
+        }));
+        back += 0.5 * r.max(0.5);
+    }
+    trees.iter().all(|tree| pts.iter().all(|q| tree.signed_distance(q, f64::INFINITY).is_none_or(|d| d >= gap)))
+}
+
+/// Outward unit normal of `mesh` at each vertex (area-weighted over the triangles using it).
+fn vertex_normals(mesh: &Mesh) -> Vec<Vector3<f64>> {
+    let mut n = vec![Vector3::zeros(); mesh.vertices.len()];
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(t);
+        let w = (b - a).cross(&(c - a));
+        for &i in &mesh.triangles[t] {
+            n[i as usize] += w;
+        }
+    }
+    n.into_iter().map(|x| x.try_normalize(1e-12).unwrap_or_else(Vector3::zeros)).collect()
+}
+
+/// Attachment points on a solid for a rod of about radius `r` towards `other`, with the
+/// solid's outward normal there: the shortest rods whose centre line stays clear of the
+/// objects and whose end ball (see [`RodEnd::Surface`], sunk `embed` mm) and body keep `gap`
+/// from them, at least `spacing` apart, best first. Falls back to the nearest point when no
+/// point passes (the final checks then report the overlap).
+#[allow(clippy::too_many_arguments)]
+fn solid_attachments(
+    solid: &Mesh,
+    other: &Point3<f64>,
+    obstacles: &[&Mesh],
+    spacing: f64,
+    count: usize,
+    r: f64,
+    embed: f64,
+    gap: f64,
+) -> Vec<(Point3<f64>, Vector3<f64>)> {
+    let normals = vertex_normals(solid);
+    let mut cands: Vec<(f64, usize)> = (0..solid.vertices.len())
+        .filter(|&i| normals[i].dot(&(other - solid.vertices[i])) > 0.0)
+        .map(|i| ((solid.vertices[i] - other).norm(), i))
+        .collect();
+    if cands.is_empty() {
+        cands = (0..solid.vertices.len()).map(|i| ((solid.vertices[i] - other).norm(), i)).collect();
+    }
     cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut chosen: Vec<Point3<f64>> = Vec::new();
-    for (_, p) in cands.iter().take(4000) {
+    let trees: Vec<freeform::bvh::TriangleBvh> = obstacles.iter().map(|m| freeform::bvh::TriangleBvh::new(m)).collect();
+    let mut chosen: Vec<(Point3<f64>, Vector3<f64>)> = Vec::new();
+    for &(_, i) in cands.iter().take(4000) {
         if chosen.len() >= count {
             break;
         }
-        if chosen.iter().any(|c| (c - p).norm() < spacing) {
+        let (p, n) = (solid.vertices[i], normals[i]);
+        if chosen.iter().any(|c| (c.0 - p).norm() < spacing) {
             continue;
         }
-        if obstacles.iter().any(|m| segment_hits_mesh(m, p, other, 1.0)) {
+        let centre = p + n * (r - embed);
+        if obstacles.iter().any(|m| segment_hits_mesh(m, &centre, other, 1.0)) {
             continue;
         }
-        chosen.push(*p);
+        if !rod_end_clear(&trees, &centre, other, r, gap) {
+            continue;
+        }
+        chosen.push((p, n));
     }
     if chosen.is_empty() {
-        chosen.push(cands[0].1);
+        if let Some(&(_, i)) = cands.first() {
+            chosen.push((solid.vertices[i], normals[i]));
+        }
     }
     chosen
 }
@@ -681,7 +756,8 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         // Rod ends on solid sides: shortest clear rods towards the other side.
         let rod_embed = 1.5;
         let mut ends: Vec<[Point3<f64>; 2]> = Vec::new();
-        let mut solid_points: [Vec<Point3<f64>>; 2] = [vec![], vec![]];
+        let mut solid_points: [Vec<(Point3<f64>, Vector3<f64>)>; 2] = [vec![], vec![]];
+        let mut rod_r_est = [0.0f64; 2];
         for i in 0..2 {
             let solid = match sides[i] {
                 SideOption::Shell { solid, .. } => solid,
@@ -693,33 +769,39 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                 None => objects[1 - i].reference_point(),
             };
             let wanted = rod_count * (variant + 1);
-            let pts = solid_attachments(solid, &other, &obstacle_refs, 8.0, wanted);
+            // The rod's radius as sized below, estimated from the lever to the other end.
+            let r_est = rod::required_radius_mm(
+                job.file.safety_factor,
+                (scene.held.center_of_mass - other).norm(),
+                scene.held.mass_kg,
+                job.file.material.sigma_max_mpa,
+            )
+            .max(min_r);
+            let gap = objects.iter().map(|o| o.section.clearance_mm).fold(0.0, f64::max);
+            let pts = solid_attachments(solid, &other, &obstacle_refs, 8.0, wanted, r_est, rod_embed, gap);
+            rod_r_est[i] = r_est;
             let skip = (variant * rod_count).min(pts.len().saturating_sub(rod_count));
             solid_points[i] = pts.into_iter().skip(skip).take(rod_count).collect();
         }
+        // Per rod: its two ends (a ball centre on a solid side) and, on solid sides, the surface
+        // point and normal the ball stands on.
+        let mut surface: Vec<[Option<(Point3<f64>, Vector3<f64>)>; 2]> = Vec::new();
         for k in 0..rod_count {
             let mut e = [Point3::origin(); 2];
+            let mut on = [None, None];
             for i in 0..2 {
                 e[i] = match anchors[i] {
                     Some((p, d)) => p - d * rod_embed,
                     None => {
                         let pts = &solid_points[i];
-                        pts[k.min(pts.len() - 1)]
+                        let (p, n) = pts[k.min(pts.len() - 1)];
+                        on[i] = Some((p, n));
+                        p + n * (rod_r_est[i] - rod_embed)
                     }
                 };
             }
-            // A rod end on a solid (shell, printed object) sits on its surface: sink it into
-            // the solid along the rod so the union overlaps instead of touching at a point.
-            let raw = e;
-            for i in 0..2 {
-                if anchors[i].is_none() {
-                    let along = raw[i] - raw[1 - i];
-                    if along.norm() > 1e-9 {
-                        e[i] = raw[i] + along.normalize() * rod_embed;
-                    }
-                }
-            }
             ends.push(e);
+            surface.push(on);
         }
         // Rod sizing: moment of the held weight about the base end.
         let rods: Vec<Rod> = ends
@@ -734,6 +816,21 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
             .collect();
         let rod_r = rods.iter().map(|r| r.radius_mm).fold(0.0, f64::max);
         let rod_req = rods.iter().map(|r| r.required_radius_mm).fold(0.0, f64::max);
+        // The assembly stands each end ball off its surface by the final `rod_r - rod_embed`.
+        let ends: Vec<[Point3<f64>; 2]> = ends
+            .iter()
+            .zip(&surface)
+            .map(|(e, on)| {
+                let mut e = *e;
+                for i in 0..2 {
+                    if let Some((p, n)) = on[i] {
+                        e[i] = p + n * (rod_r - rod_embed);
+                    }
+                }
+                e
+            })
+            .collect();
+        let rods: Vec<Rod> = rods.iter().zip(&ends).map(|(r, e)| Rod::between(e[0], e[1], r.required_radius_mm, r.radius_mm)).collect();
         // Assembly sides.
         let mut asides = Vec::new();
         let mut holder_entries = Vec::new();
@@ -808,8 +905,13 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         }
         let rod_ends = ends
             .iter()
-            .map(|e| {
-                let end = |i: usize| if anchors[i].is_some() { RodEnd::Anchor(i) } else { RodEnd::Point(e[i]) };
+            .zip(&surface)
+            .map(|(e, on)| {
+                let end = |i: usize| match (anchors[i].is_some(), on[i]) {
+                    (true, _) => RodEnd::Anchor(i),
+                    (false, Some((point, normal))) => RodEnd::Surface { point, normal },
+                    (false, None) => RodEnd::Point(e[i]),
+                };
                 (end(0), end(1))
             })
             .collect();

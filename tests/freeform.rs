@@ -442,3 +442,19 @@ fn timing_of_forty_candidates_on_the_real_meshes() {
     }
 }
 
+
+#[test]
+fn a_twelve_triangle_box_gets_no_spurious_free_rotation() {
+    // Contacts at the centres of a box's two triangles per face would let it turn; targets this
+    // coarse are subdivided before growing, so only the user's "up" is free.
+    let cube = autoconnect::manifold::Solid::cube([40.0, 30.0, 20.0], true).unwrap().to_mesh();
+    assert_eq!(cube.triangles.len(), 12);
+    let opts = FreeFormOptions { free_directions: vec![up()], generated: 8, candidates: 2, ..Default::default() };
+    let shells = autoconnect::freeform::design_shells(&cube, &opts).unwrap();
+    assert!(!shells.is_empty());
+    for s in &shells {
+        assert_eq!(s.free_motions.len(), 1, "only the user's direction is free: {:?}", s.free_motions);
+        assert!(s.holdability >= 0.1);
+        assert!(s.target_mesh.triangles.len() > 12, "the target was subdivided");
+    }
+}

@@ -284,3 +284,41 @@ fn ellipsoid_obj(r: [f64; 3], around: usize, rings: usize) -> String {
     }
     s
 }
+
+#[test]
+fn the_real_mug_on_a_chair_arm_gets_distinct_verified_shells_it_lifts_out_of() {
+    // The reference job (YCB mug scan, "up" free, toggle clamp on the arm) with fewer
+    // candidates, to stay within the suite's time budget.
+    let mut job = autoconnect::job::load_job(&common::shared().join("jobs/mug-chairarm.toml")).unwrap();
+    job.file.output.generated = 12;
+    job.file.output.candidates = 3;
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let t = std::time::Instant::now();
+    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false })
+        .unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("mug job, 12 generated / 3 chosen: {:?}", t.elapsed());
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_constraints(&report);
+    let mug = autoconnect::scene::build_scene(&job).unwrap().held.mesh.unwrap();
+    let cands = report["candidates"].as_array().unwrap();
+    assert_eq!(cands.len(), 3, "every chosen shell should survive verification");
+    let mut shells: Vec<Vec<u64>> = Vec::new();
+    for c in cands {
+        let shell = c["holders"].as_array().unwrap().iter().find(|h| h["type"] == "free_form").unwrap();
+        assert!(shell["holdability"].as_f64().unwrap() >= 0.1, "{}", c["id"]);
+        shells.push(shell["triangles"].as_array().unwrap().iter().map(|t| t.as_u64().unwrap()).collect());
+        let connector = autoconnect::mesh::io::load(&rel(&out, &c["files"]["stl"])).unwrap();
+        assert!(check::inspect(&connector).printable(), "{}", c["id"]);
+        let rep = autoconnect::freeform::verify::clearance_report(&mug, &connector);
+        assert!(rep.ok(0.2), "{}: {rep:?}", c["id"]);
+        let up = nalgebra::Vector3::z();
+        let dist = autoconnect::freeform::verify::escape_distance(&mug, &connector, &up);
+        assert!(autoconnect::freeform::verify::slides_out(&mug, &connector, &up, dist), "{}: the mug does not lift out", c["id"]);
+    }
+    for i in 0..shells.len() {
+        for j in 0..i {
+            assert_ne!(shells[i], shells[j], "candidates {i} and {j} share a shell");
+        }
+    }
+}

@@ -381,6 +381,11 @@ fn kind_name(k: TargetKind) -> &'static str {
     }
 }
 
+/// Targets are subdivided until no edge is longer than this (unit-box frame)...
+const COARSE_EDGE: f64 = 0.08;
+/// ...or another subdivision would pass this many triangles.
+const COARSE_MAX_TRIANGLES: usize = 20_000;
+
 /// One grown shell before conversion to world units.
 struct Grown {
     target: usize,
@@ -518,8 +523,10 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
             targets.push(ext);
         }
     }
-    let mut prepared: Vec<Prepared> =
-        targets.into_par_iter().map(|t| prepare(t, &frame, &user_rays, opts, &unc_src)).collect::<Result<_, _>>()?;
+    let mut prepared: Vec<Prepared> = targets
+        .into_par_iter()
+        .map(|t| prepare(targets::subdivide_coarse(t, COARSE_EDGE, COARSE_MAX_TRIANGLES), &frame, &user_rays, opts, &unc_src))
+        .collect::<Result<_, _>>()?;
     let want_hull = match opts.convex_hull {
         HullMode::Always => true,
         HullMode::Never => false,
@@ -527,7 +534,7 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     };
     if want_hull {
         if let Ok(h) = targets::hull_target(&unit) {
-            prepared.push(prepare(h, &frame, &user_rays, opts, &unc_src)?);
+            prepared.push(prepare(targets::subdivide_coarse(h, COARSE_EDGE, COARSE_MAX_TRIANGLES), &frame, &user_rays, opts, &unc_src)?);
         }
     }
     if prepared.iter().all(|p| !p.eligible.iter().any(|&e| e)) {

@@ -230,18 +230,31 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
                     continue;
                 }
                 let (add, cut) = joint(s, &n, wall, opts.clearance_mm, &opts.snap_size)?;
+                // The arm and hook travel with part 0: they must not catch on the object.
+                let am = add.to_mesh();
+                if !slides_out_with(&ob, object, &TriangleBvh::new(&am), &am, &-da, escape_distance(object, &am, &-da)) {
+                    continue;
+                }
                 adds.push(add);
                 cuts.push(cut);
             }
             let engaged = adds.len() - 1;
             if engaged < opts.snap_count.min(2) {
-                reasons.push(format!("plane {i}: only {engaged} of {} snap-fit sites have wall to anchor and catch in", sites.len()));
+                reasons.push(format!(
+                    "plane {i}: only {engaged} of {} snap-fit sites have wall to anchor and catch in and a free way off",
+                    sites.len()
+                ));
                 continue;
             }
             a = Solid::union_all(&adds)?;
             b = Solid::difference_all(&cuts)?;
         }
-        let parts = [(mesh_of(&a), da), (mesh_of(&b), db)];
+        // Booleans can leave two sheets meeting at one position (manifold by index, not as
+        // slicers judge it): part them by a micrometre.
+        let parts = [(mesh_of(&a), da), (mesh_of(&b), db)].map(|(mut m, d)| {
+            super::thicken::unpinch(&mut m, 1e-3);
+            (m, d)
+        });
         let mut ok = true;
         for (k, (m, d)) in parts.iter().enumerate() {
             if let Some(p) = check::inspect(m).problems() {
@@ -312,18 +325,22 @@ fn clear_path(object: &Mesh, part: &Solid, removal: &Vector3<f64>, clearance: f6
         }
         match dist.signed(&p, gap + cap) {
             Some(d) => (gap - d).min(cap),
-            None => {
-                // Farther than the band from the boundary: inside the swept region or outside it.
-                if dist.in_swept_region(&p) {
-                    cap
-                } else {
-                    -cap
-                }
-            }
+            // Farther than the band from the boundary: inside the swept region or outside it.
+            None if dist.in_swept_region(&p) => cap,
+            None => -cap,
         }
     };
-    let keepout = Solid::level_set_within(field, bounds, res, 0.0, super::thicken::vertex_tolerance(clearance)).map_err(|e| e.to_string())?;
-    let cleared = if keepout.is_empty() { part.clone() } else { part.difference(&keepout).map_err(|e| e.to_string())? };
+    // The mesher can pinch the cut against the part's own faces at one grid; another grid
+    // offset gives a clean one.
+    let mut cleared = part.clone();
+    for shift in [0.0, 0.37, 0.61] {
+        let b = Aabb { min: bounds.min - Vector3::new(1.0, 0.7, 0.4) * (shift * res), max: bounds.max };
+        let keepout = Solid::level_set_within(&field, b, res, 0.0, super::thicken::vertex_tolerance(clearance)).map_err(|e| e.to_string())?;
+        cleared = if keepout.is_empty() { part.clone() } else { part.difference(&keepout).map_err(|e| e.to_string())? };
+        if check::inspect(&cleared.to_mesh()).problems().is_none() {
+            break;
+        }
+    }
     let (before, after) = (part.volume(), cleared.volume());
     if cleared.is_empty() || after < (1.0 - MAX_CLEARED_SHARE) * before {
         return Err(format!(

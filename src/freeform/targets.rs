@@ -38,6 +38,48 @@ pub struct Target {
     pub source: Vec<usize>,
 }
 
+/// Contact points sit at triangle barycentres, so a target of a few big triangles (a 12-triangle
+/// box) samples its contact too coarsely: a box's faces touched only at their centres let it
+/// rotate. Each triangle is split into four at its edge midpoints (shared along edges, so a
+/// closed target stays closed) until no edge is longer than `max_edge` (unit-box frame) or
+/// another split would pass `max_triangles`; `source` follows the split.
+pub fn subdivide_coarse(target: Target, max_edge: f64, max_triangles: usize) -> Target {
+    let Target { kind, mut mesh, mut source } = target;
+    loop {
+        let longest = (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t);
+                (b - a).norm().max((c - b).norm()).max((a - c).norm())
+            })
+            .fold(0.0, f64::max);
+        if longest <= max_edge || 4 * mesh.triangles.len() > max_triangles {
+            return Target { kind, mesh, source };
+        }
+        let (vid, _) = mesh.position_ids();
+        let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut vertices = mesh.vertices.clone();
+        let mut triangles = Vec::with_capacity(4 * mesh.triangles.len());
+        let mut src = Vec::with_capacity(4 * mesh.triangles.len());
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let mut m = [0u32; 3];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let key = (vid[a as usize].min(vid[b as usize]), vid[a as usize].max(vid[b as usize]));
+                m[k] = *mids.entry(key).or_insert_with(|| {
+                    vertices.push(Point3::from((mesh.vertices[a as usize].coords + mesh.vertices[b as usize].coords) * 0.5));
+                    (vertices.len() - 1) as u32
+                });
+            }
+            for sub in [[tri[0], m[0], m[2]], [m[0], tri[1], m[1]], [m[2], m[1], tri[2]], [m[0], m[1], m[2]]] {
+                triangles.push(sub);
+                src.push(source[t]);
+            }
+        }
+        mesh = Mesh { vertices, triangles };
+        source = src;
+    }
+}
+
 /// The object's own surface.
 pub fn surface_target(unit: &Mesh) -> Target {
     Target { kind: TargetKind::Surface, mesh: unit.clone(), source: (0..unit.triangles.len()).collect() }

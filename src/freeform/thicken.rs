@@ -483,7 +483,7 @@ fn drop_crumbs(solid: &Solid) -> Mesh {
 /// Separates distinct vertices that sit at exactly the same position (sheets the mesher pinched
 /// together at one point): each moves `offset` mm towards the centre of its own incident
 /// triangles, so the mesh is manifold by position too, as STL readers and slicers judge it.
-fn unpinch(mesh: &mut Mesh, offset: f64) {
+pub(crate) fn unpinch(mesh: &mut Mesh, offset: f64) {
     let mut by_pos: HashMap<[u64; 3], Vec<u32>> = HashMap::new();
     for (i, p) in mesh.vertices.iter().enumerate() {
         by_pos.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_default().push(i as u32);
