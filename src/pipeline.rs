@@ -778,7 +778,11 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
             )
             .max(min_r);
             let gap = objects.iter().map(|o| o.section.clearance_mm).fold(0.0, f64::max);
-            let pts = solid_attachments(solid, &other, &obstacle_refs, 8.0, wanted, r_est, rod_embed, gap);
+            // A printed object is the solid the rod is fused to, not an obstacle.
+            let printed = matches!(sides[i], SideOption::Printed { .. });
+            let keep_clear: Vec<&Mesh> =
+                obstacle_refs.iter().enumerate().filter(|(k, _)| !(printed && *k == i)).map(|(_, m)| *m).collect();
+            let pts = solid_attachments(solid, &other, &keep_clear, 8.0, wanted, r_est, rod_embed, gap);
             rod_r_est[i] = r_est;
             let skip = (variant * rod_count).min(pts.len().saturating_sub(rod_count));
             solid_points[i] = pts.into_iter().skip(skip).take(rod_count).collect();

@@ -282,7 +282,12 @@ fn uncoverable_triangle_lists_are_respected() {
     };
     for sh in design_shells(&cube, &opts).unwrap() {
         if sh.target == TargetKind::Surface {
-            assert!(sh.triangles.iter().all(|t| !banned.contains(t)));
+            // The target may be the cube subdivided (it is coarse): the banned squares of the
+            // bottom all lie at x < 0, so no covered bottom triangle may lie there.
+            for &t in &sh.triangles {
+                let (n, b) = (sh.target_mesh.normal(t), sh.target_mesh.barycentre(t));
+                assert!(!(n.z < -0.9 && b.x < 0.0), "triangle {t} at {b:?} lies on a banned one");
+            }
         }
     }
 }
@@ -292,9 +297,10 @@ fn with_nothing_free_the_shell_holds_every_motion() {
     let cube = grid_cube(3);
     let opts = FreeFormOptions { generated: 4, candidates: 2, ..Default::default() };
     let shells = design_shells(&cube, &opts).unwrap();
-    let c = unit_contacts(&cube);
     for sh in &shells {
         assert_eq!(sh.target, TargetKind::Surface);
+        // Indices are into the shell's own target (the cube, subdivided when coarse).
+        let c = unit_contacts(&sh.target_mesh);
         let h = holdability(&c, &sh.triangles, &MotionExclusion::none());
         assert!(h > 0.0);
         assert!(sh.free_motions.is_empty());

@@ -381,10 +381,11 @@ fn kind_name(k: TargetKind) -> &'static str {
     }
 }
 
-/// Targets are subdivided until no edge is longer than this (unit-box frame)...
-const COARSE_EDGE: f64 = 0.08;
-/// ...or another subdivision would pass this many triangles.
-const COARSE_MAX_TRIANGLES: usize = 20_000;
+/// A mesh of fewer than [`COARSE_MIN_TRIANGLES`] triangles is subdivided while some edge is
+/// longer than this (unit-box frame).
+const COARSE_EDGE: f64 = 0.1;
+/// Meshes with at least this many triangles are left as they are.
+const COARSE_MIN_TRIANGLES: usize = 500;
 
 /// One grown shell before conversion to world units.
 struct Grown {
@@ -506,15 +507,19 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     validate_object(object_world)?;
     validate_options(opts, object_world.triangles.len())?;
     let frame = UnitFrame::of(object_world).ok_or(FreeFormError::EmptyMesh)?;
-    let unit = object_world.transformed(&frame.to_unit());
+    // A coarse object (a 12-triangle box) is subdivided first: contacts sit at barycentres.
+    let unit = targets::subdivide_coarse(targets::surface_target(&object_world.transformed(&frame.to_unit())), COARSE_EDGE, COARSE_MIN_TRIANGLES);
+    let parent = unit.source;
+    let unit = unit.mesh;
     let mut user_rays: Vec<Twist> = opts.free_directions.iter().map(|d| holdability::translation(&d.normalize())).collect();
     user_rays.extend(opts.free_motions.iter().map(|m| frame.twist_to_unit(m).normalize()));
-    let mut unc_src = vec![false; unit.triangles.len()];
+    let mut unc_object = vec![false; object_world.triangles.len()];
     for u in &opts.uncoverable {
         if let Uncoverable::Triangles(list) = u {
-            list.iter().for_each(|&t| unc_src[t] = true);
+            list.iter().for_each(|&t| unc_object[t] = true);
         }
     }
+    let unc_src: Vec<bool> = parent.iter().map(|&t| unc_object[t]).collect();
     let gravity = opts.gravity.normalize();
     let mut targets: Vec<Target> = vec![targets::surface_target(&unit)];
     if let Some(d) = opts.free_directions.first() {
@@ -525,7 +530,7 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     }
     let mut prepared: Vec<Prepared> = targets
         .into_par_iter()
-        .map(|t| prepare(targets::subdivide_coarse(t, COARSE_EDGE, COARSE_MAX_TRIANGLES), &frame, &user_rays, opts, &unc_src))
+        .map(|t| prepare(t, &frame, &user_rays, opts, &unc_src))
         .collect::<Result<_, _>>()?;
     let want_hull = match opts.convex_hull {
         HullMode::Always => true,
@@ -534,7 +539,7 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     };
     if want_hull {
         if let Ok(h) = targets::hull_target(&unit) {
-            prepared.push(prepare(targets::subdivide_coarse(h, COARSE_EDGE, COARSE_MAX_TRIANGLES), &frame, &user_rays, opts, &unc_src)?);
+            prepared.push(prepare(targets::subdivide_coarse(h, COARSE_EDGE, COARSE_MIN_TRIANGLES), &frame, &user_rays, opts, &unc_src)?);
         }
     }
     if prepared.iter().all(|p| !p.eligible.iter().any(|&e| e)) {

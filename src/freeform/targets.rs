@@ -40,10 +40,10 @@ pub struct Target {
 
 /// Contact points sit at triangle barycentres, so a target of a few big triangles (a 12-triangle
 /// box) samples its contact too coarsely: a box's faces touched only at their centres let it
-/// rotate. Each triangle is split into four at its edge midpoints (shared along edges, so a
-/// closed target stays closed) until no edge is longer than `max_edge` (unit-box frame) or
-/// another split would pass `max_triangles`; `source` follows the split.
-pub fn subdivide_coarse(target: Target, max_edge: f64, max_triangles: usize) -> Target {
+/// rotate. While the target has fewer than `min_triangles` triangles and some edge is longer
+/// than `max_edge` (unit-box frame), each triangle is split into four at its edge midpoints
+/// (shared along edges, so a closed target stays closed); `source` follows the split.
+pub fn subdivide_coarse(target: Target, max_edge: f64, min_triangles: usize) -> Target {
     let Target { kind, mut mesh, mut source } = target;
     loop {
         let longest = (0..mesh.triangles.len())
@@ -52,7 +52,7 @@ pub fn subdivide_coarse(target: Target, max_edge: f64, max_triangles: usize) -> 
                 (b - a).norm().max((c - b).norm()).max((a - c).norm())
             })
             .fold(0.0, f64::max);
-        if longest <= max_edge || 4 * mesh.triangles.len() > max_triangles {
+        if longest <= max_edge || mesh.triangles.len() >= min_triangles {
             return Target { kind, mesh, source };
         }
         let (vid, _) = mesh.position_ids();
