@@ -993,8 +993,48 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                 })
                 .collect()
         };
-        for ((dir, entry), res) in built.iter_mut().zip(results) {
+        // The fused connector (shell, rod ball and rod, the other holder) against every object
+        // a shell holds: still clear of it, and it still comes out along its free directions.
+        let shell_objects: Vec<(String, Vec<Vector3<f64>>, f64, &Mesh)> = [&scene.held, &scene.base]
+            .iter()
+            .filter_map(|o| {
+                let m = o.mesh.as_ref()?;
+                Some((o.name.clone(), freeform_options(job, &scene, o).free_directions, o.section.clearance_mm, m))
+            })
+            .collect();
+        let connector_checks: Vec<Vec<(String, Result<(), String>)>> = {
+            use rayon::prelude::*;
+            built
+                .par_iter()
+                .zip(&results)
+                .map(|((_, entry), res)| {
+                    let Ok((mesh, _)) = res else { return Vec::new() };
+                    entry
+                        .holders
+                        .iter()
+                        .filter(|h| h["type"] == "free_form")
+                        .filter_map(|h| {
+                            let (name, dirs, clearance, object) = shell_objects.iter().find(|s| h["object"] == s.0.as_str())?;
+                            // A split shell's free parts come off on their own ways; the fused part
+                            // is checked for clearance only.
+                            let split = h["parts"].as_u64().unwrap_or(1) > 1;
+                            let dirs: &[Vector3<f64>] = if split { &[] } else { dirs };
+                            Some((name.clone(), verify_shell_solid(object, mesh, dirs, *clearance)))
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        for ((_, entry), checks) in built.iter().zip(&connector_checks) {
+            for (name, r) in checks {
+                if let Err(why) = r {
+                    warnings.push(format!("candidate {}: the fused connector fails against '{name}': {why}", entry.id));
+                }
+            }
+        }
+        for (((dir, entry), res), checks) in built.iter_mut().zip(results).zip(connector_checks) {
             let (mesh, rep) = res?;
+            let clear = checks.iter().all(|(_, r)| r.is_ok());
             for (name, ext) in [("connector.stl", "stl"), ("connector.3mf", "3mf")] {
                 io::save(&mesh, &dir.join(name), true).map_err(|e| PipelineError::Output { path: dir.join(name), detail: e.to_string() })?;
                 entry.files.insert(ext.into(), json!(format!("{}/{name}", entry.id)));
@@ -1007,6 +1047,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                 "genus": rep.genus,
                 "components": rep.components,
                 "triangles": rep.triangles,
+                "clear_of_shell_objects": clear,
             }));
         }
         lap("render", &mut timings);

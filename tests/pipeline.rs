@@ -310,6 +310,7 @@ fn the_real_mug_on_a_chair_arm_gets_distinct_verified_shells_it_lifts_out_of() {
         shells.push(shell["triangles"].as_array().unwrap().iter().map(|t| t.as_u64().unwrap()).collect());
         let connector = autoconnect::mesh::io::load(&rel(&out, &c["files"]["stl"])).unwrap();
         assert!(check::inspect(&connector).printable(), "{}", c["id"]);
+        assert_eq!(c["mesh_check"]["clear_of_shell_objects"], true, "{}", c["id"]);
         let rep = autoconnect::freeform::verify::clearance_report(&mug, &connector);
         assert!(rep.ok(0.2), "{}: {rep:?}", c["id"]);
         let up = nalgebra::Vector3::z();

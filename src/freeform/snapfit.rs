@@ -59,32 +59,63 @@ fn local_box(origin: &Point3<f64>, d: &Vector3<f64>, e: &Vector3<f64>, n: &Vecto
     b.transform(&m)
 }
 
+/// The local frame and sizes of one joint: radial `d`, tangent `e`, normal `n` at `o`; half
+/// width, arm thickness and length, hook depth and height, and the arm's radial offset `a`
+/// (the second part's outer face at the hook's level).
+struct Frame {
+    o: Point3<f64>,
+    d: Vector3<f64>,
+    e: Vector3<f64>,
+    n: Vector3<f64>,
+    w: f64,
+    t: f64,
+    l: f64,
+    hd: f64,
+    hh: f64,
+    a: f64,
+}
+
+impl Frame {
+    fn new(site: &SnapSite, normal: &Vector3<f64>, wall: f64, size: &SnapFitSize) -> Self {
+        let n = normal.normalize();
+        let d = (site.radial - n * n.dot(&site.radial)).normalize();
+        Frame {
+            o: site.point,
+            d,
+            e: n.cross(&d),
+            n,
+            w: 0.5 * size.width,
+            t: size.thickness,
+            l: size.length,
+            hd: size.hook_depth.min(0.5 * wall),
+            hh: size.hook_height,
+            a: -site.inset,
+        }
+    }
+
+    fn local_box(&self, lo: [f64; 3], hi: [f64; 3]) -> Result<Solid, ManifoldError> {
+        local_box(&self.o, &self.d, &self.e, &self.n, lo, hi)
+    }
+}
+
 /// The arm-and-hook solid (to add to the first part) and the slot solid (to subtract from the
 /// second part) of one joint. `wall` is the shell's wall thickness, `clearance` the gap
 /// between moving features.
 pub fn joint(site: &SnapSite, normal: &Vector3<f64>, wall: f64, clearance: f64, size: &SnapFitSize) -> Result<(Solid, Solid), ManifoldError> {
-    let n = normal.normalize();
-    let d = (site.radial - n * n.dot(&site.radial)).normalize();
-    let e = n.cross(&d);
-    let o = &site.point;
-    let (w, t, l) = (0.5 * size.width, size.thickness, size.length);
-    let hd = size.hook_depth.min(0.5 * wall);
-    let hh = size.hook_height;
-    let c = clearance;
-    // The second part's outer face at the hook's level, radially from the site.
-    let a = -site.inset;
+    let f = Frame::new(site, normal, wall, size);
+    let (w, t, l, hd, hh, a, c) = (f.w, f.t, f.l, f.hd, f.hh, f.a, clearance);
     // Base: overlaps the first part's wall above the plane and carries the arm.
-    let base = local_box(o, &d, &e, &n, [(-0.5 * wall).min(a + c), -w, 0.0], [a.max(0.0) + c + t, w, l.min(2.0 * t + 2.0)])?;
+    let base = f.local_box([(-0.5 * wall).min(a + c), -w, 0.0], [a.max(0.0) + c + t, w, l.min(2.0 * t + 2.0)])?;
     // Arm: outside the second part's wall, with the clearance.
-    let arm = local_box(o, &d, &e, &n, [a + c, -w, -l], [a + c + t, w, 0.0])?;
+    let arm = f.local_box([a + c, -w, -l], [a + c + t, w, 0.0])?;
     // Hook at the tip, pointing inward into the slot.
-    let hook = local_box(o, &d, &e, &n, [a - hd, -w, -l], [a + c + t, w, -l + hh])?;
+    let hook = f.local_box([a - hd, -w, -l], [a + c + t, w, -l + hh])?;
     let add = Solid::union_all(&[base, arm, hook])?;
     // Slot: the hook plus the clearance on every side, open to the outside; and the gap the
     // arm needs from the hook up to the plane (through the second part's wall where it bulges
     // out above the hook's level).
-    let slot = local_box(o, &d, &e, &n, [a - hd - c, -w - c, -l - c], [a.max(0.0) + c + t + 1.0, w + c, -l + hh + c])?;
-    let relief = local_box(o, &d, &e, &n, [a, -w - c, -l - c], [a.max(0.0) + c + t + 1.0, w + c, 0.0])?;
+    let slot = f.local_box([a - hd - c, -w - c, -l - c], [a.max(0.0) + c + t + 1.0, w + c, -l + hh + c])?;
+    let relief = f.local_box([a, -w - c, -l - c], [a.max(0.0) + c + t + 1.0, w + c, 0.0])?;
     let cut = slot.union(&relief)?;
     Ok((add, cut))
 }
@@ -94,16 +125,9 @@ pub fn joint(site: &SnapSite, normal: &Vector3<f64>, wall: f64, clearance: f64, 
 /// second part's wall (it catches there). With their nominal volumes, for
 /// [`super::split`]'s engagement check on real, uneven walls.
 pub fn engagement_probes(site: &SnapSite, normal: &Vector3<f64>, wall: f64, size: &SnapFitSize) -> Result<[(Solid, f64); 2], ManifoldError> {
-    let n = normal.normalize();
-    let d = (site.radial - n * n.dot(&site.radial)).normalize();
-    let e = n.cross(&d);
-    let o = &site.point;
-    let (w, t, l) = (0.5 * size.width, size.thickness, size.length);
-    let hd = size.hook_depth.min(0.5 * wall);
-    let hh = size.hook_height;
-    let top = l.min(2.0 * t + 2.0);
-    let a = -site.inset;
-    let base = local_box(o, &d, &e, &n, [-0.5 * wall, -w, 0.0], [0.0, w, top])?;
-    let hook = local_box(o, &d, &e, &n, [a - hd, -w, -l], [a, w, -l + hh])?;
-    Ok([(base, 0.5 * wall * 2.0 * w * top), (hook, hd * 2.0 * w * hh)])
+    let f = Frame::new(site, normal, wall, size);
+    let top = f.l.min(2.0 * f.t + 2.0);
+    let base = f.local_box([-0.5 * wall, -f.w, 0.0], [0.0, f.w, top])?;
+    let hook = f.local_box([f.a - f.hd, -f.w, -f.l], [f.a, f.w, -f.l + f.hh])?;
+    Ok([(base, 0.5 * wall * 2.0 * f.w * top), (hook, f.hd * 2.0 * f.w * f.hh)])
 }

@@ -178,37 +178,24 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
             reasons.push(format!("plane {i} misses the solid"));
             continue;
         }
-        let (mut a, mut b) = (a, b);
-        let (mut ma, mut mb) = (mesh_of(&a), mesh_of(&b));
         // A half that no tested direction frees (a scan's bumps, a rim it wraps under) moves
         // along the normal after everything in its way is cut off it.
-        let da = match removal_direction(&ob, object, &ma, &n) {
-            Some(d) => d,
-            None => match clear_path(object, &a, &n, opts.clearance_mm, wall_thickness(&ob, &ma)) {
-                Ok(cleared) => {
-                    a = cleared;
-                    ma = mesh_of(&a);
-                    n
-                }
-                Err(why) => {
-                    reasons.push(format!("plane {i}: part 0 cannot come off ({why})"));
-                    continue;
-                }
-            },
+        let free_half = |half: Solid, axis: Vector3<f64>, k: usize| -> Result<(Solid, Mesh, Vector3<f64>), String> {
+            let m = mesh_of(&half);
+            if let Some(d) = removal_direction(&ob, object, &m, &axis) {
+                return Ok((half, m, d));
+            }
+            let cleared = clear_path(object, &half, &axis, opts.clearance_mm, wall_thickness(&ob, &m))
+                .map_err(|why| format!("plane {i}: part {k} cannot come off ({why})"))?;
+            let m = mesh_of(&cleared);
+            Ok((cleared, m, axis))
         };
-        let db = match removal_direction(&ob, object, &mb, &-n) {
-            Some(d) => d,
-            None => match clear_path(object, &b, &-n, opts.clearance_mm, wall_thickness(&ob, &mb)) {
-                Ok(cleared) => {
-                    b = cleared;
-                    mb = mesh_of(&b);
-                    -n
-                }
-                Err(why) => {
-                    reasons.push(format!("plane {i}: part 1 cannot come off ({why})"));
-                    continue;
-                }
-            },
+        let ((mut a, ma, da), (mut b, mb, db)) = match (free_half(a, n, 0), free_half(b, -n, 1)) {
+            (Ok(x), Ok(y)) => (x, y),
+            (Err(why), _) | (_, Err(why)) => {
+                reasons.push(why);
+                continue;
+            }
         };
         if opts.snap_fits && opts.snap_count > 0 {
             let wall = wall_thickness(&ob, &ma);
