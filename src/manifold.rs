@@ -1313,18 +1313,3 @@ mod tests {
         assert!(matches!(Section::empty().extrude(1.0, 1, 0.0, [1.0, 1.0]), Err(ManifoldError::InvalidInput { .. })));
     }
 }
-#[cfg(test)]
-mod level_set_cost {
-    #[test]
-    #[ignore]
-    fn cost_of_an_empty_level_set() {
-        use super::*;
-        let b = Aabb { min: nalgebra::Point3::new(0.0, 0.0, 0.0), max: nalgebra::Point3::new(300.0, 200.0, 110.0) };
-        let t = std::time::Instant::now();
-        let s = Solid::level_set(|_| -1.0, b, 1.0, 0.0).unwrap();
-        eprintln!("empty field: {:?} ({} tris)", t.elapsed(), s.num_tri());
-        let t = std::time::Instant::now();
-        let s = Solid::level_set(|p| 5.0 - ((p[0] - 150.0).powi(2) + (p[1] - 100.0).powi(2) + (p[2] - 55.0).powi(2)).sqrt(), b, 1.0, 0.0).unwrap();
-        eprintln!("small ball: {:?} ({} tris)", t.elapsed(), s.num_tri());
-    }
-}

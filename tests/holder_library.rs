@@ -162,7 +162,7 @@ fn grip_csvs_equal_the_model_output() {
         let model = grip_model::csv_text(kind, &spec.fit, &spec.params);
         let regenerated = GripTable::from_csv(kind.name(), &spec.argument_names(), &model).expect("model CSV parses");
         let stored = &spec.grip;
-        assert_eq!(stored.points, regenerated.points, "{}: sample points differ; run `cargo test --test lib regenerate -- --ignored`", kind.name());
+        assert_eq!(stored.points, regenerated.points, "{}: sample points differ; run `cargo test --test suite regenerate -- --ignored`", kind.name());
         for (a, b) in stored.force_n.iter().zip(&regenerated.force_n).chain(stored.torque_nm.iter().zip(&regenerated.torque_nm)) {
             assert!((a - b).abs() <= 1e-3 + 1e-6 * b.abs(), "{}: stored {a} vs model {b}; regenerate", kind.name());
         }
@@ -170,7 +170,7 @@ fn grip_csvs_equal_the_model_output() {
 }
 
 #[test]
-#[ignore = "writes data/grip/*.csv; run with `cargo test --test lib regenerate -- --ignored`"]
+#[ignore = "writes data/grip/*.csv; run with `cargo test --test suite regenerate -- --ignored`"]
 fn regenerate_grip_csvs_from_the_model() {
     for kind in HolderKind::ALL {
         let (_, _, fit, params) = table::parameters(table::HOLDERS_TOML, kind).expect("table");

@@ -561,23 +561,29 @@ fn shell_level_set(
     });
     let active = ActiveCells::around(touching, &bounds, BLEND_REACH * reach + res, (0.5 * reach).max(2.0 * res));
     use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+    let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
     let counts: [AtomicU64; 5] = Default::default();
+    let count = |k: usize| {
+        if trace {
+            counts[k].fetch_add(1, Relaxed);
+        }
+    };
     let field = |q: [f64; 3]| -> f64 {
-        counts[0].fetch_add(1, Relaxed);
+        count(0);
         let p = Point3::new(q[0], q[1], q[2]);
         if !active.contains(&p) {
             return -margin;
         }
-        counts[1].fetch_add(1, Relaxed);
+        count(1);
         let Some(n) = dist.bvh.nearest(&p, reach) else {
             return -margin;
         };
-        counts[2].fetch_add(1, Relaxed);
+        count(2);
         let g = region.at(n.triangle, &n.bary);
         if g < -band {
             return -margin;
         }
-        counts[3].fetch_add(1, Relaxed);
+        count(3);
         if !dist.is_outside(&p, &n) {
             // Inside: the layer term is below -clearance whatever the exact depth, and only the
             // sign matters to the mesher's root finding here.
@@ -592,13 +598,13 @@ fn shell_level_set(
         let g = if g.abs() > band || !outside {
             g
         } else {
-            counts[4].fetch_add(1, Relaxed);
+            count(4);
             region.in_space(&dist.bvh, &p, &n, &first_corners)
         };
         layer.min(g)
     };
     let solid = Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm));
-    if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+    if trace {
         let c: Vec<u64> = counts.iter().map(|c| c.load(Relaxed)).collect();
         eprintln!("[thicken] field calls {} / active {} / near target {} / near patch {} / blended {}", c[0], c[1], c[2], c[3], c[4]);
     }
