@@ -496,43 +496,6 @@ fn anchor_world(lib: &Path, design: &HolderDesign, pose: &Matrix4<f64>) -> Resul
     Ok((p, d))
 }
 
-/// True when the open segment a-b passes through the mesh (ignoring `end_gap` mm at each end).
-fn segment_hits_mesh(m: &Mesh, a: &Point3<f64>, b: &Point3<f64>, end_gap: f64) -> bool {
-    let d = b - a;
-    let len = d.norm();
-    if len <= 2.0 * end_gap {
-        return false;
-    }
-    let dir = d / len;
-    let (t0, t1) = (end_gap, len - end_gap);
-    for t in 0..m.triangles.len() {
-        let [p0, p1, p2] = m.corners(t);
-        let e1 = p1 - p0;
-        let e2 = p2 - p0;
-        let h = dir.cross(&e2);
-        let det = e1.dot(&h);
-        if det.abs() < 1e-12 {
-            continue;
-        }
-        let f = 1.0 / det;
-        let s = a - p0;
-        let u = f * s.dot(&h);
-        if !(0.0..=1.0).contains(&u) {
-            continue;
-        }
-        let q = s.cross(&e1);
-        let v = f * dir.dot(&q);
-        if v < 0.0 || u + v > 1.0 {
-            continue;
-        }
-        let tt = f * e2.dot(&q);
-        if tt > t0 && tt < t1 {
-            return true;
-        }
-    }
-    false
-}
-
 /// True when the rod of radius `r` ending in a ball of that radius centred at `a` (standing off
 /// the solid) and running to `b` keeps `gap` from every obstacle: the ball (26 points) and rings
 /// of 16 points every half radius along the rod (up to one radius short of `b`, which sits on
@@ -616,7 +579,7 @@ fn solid_attachments(
             continue;
         }
         let centre = p + n * (r - embed);
-        if obstacles.iter().any(|m| segment_hits_mesh(m, &centre, other, 1.0)) {
+        if trees.iter().any(|t| t.segment_hits(&centre, other, 1.0)) {
             continue;
         }
         if !rod_end_clear(&trees, &centre, other, r, gap) {

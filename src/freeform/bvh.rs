@@ -219,17 +219,18 @@ impl TriangleBvh {
     }
 
     /// Winding number of the surface around `p` along one ray (signed crossings).
-    fn ray_winding(&self, p: &P3, dir: &V3) -> i32 {
+    /// Calls `hit(det, s)` for every triangle the ray `p + s dir` crosses with `s` in
+    /// `(s_min, s_max)`: `det` is positive where the ray enters the triangle's back side.
+    fn for_each_ray_hit(&self, p: &P3, dir: &V3, s_min: f64, s_max: f64, mut hit: impl FnMut(f64, f64) -> bool) {
         if self.nodes.is_empty() {
-            return 0;
+            return;
         }
         let inv = V3::new(1.0 / dir.x, 1.0 / dir.y, 1.0 / dir.z);
-        let mut w = 0;
         let mut stack = vec![0u32];
         while let Some(ni) = stack.pop() {
             let node = &self.nodes[ni as usize];
-            // Slab test of the ray p + s dir, s >= 0.
-            let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+            // Slab test of the ray p + s dir, s in [s_min, s_max].
+            let (mut lo, mut hi) = (s_min.max(0.0), s_max);
             for k in 0..3 {
                 let a = (node.bbox.min[k] - p[k]) * inv[k];
                 let b = (node.bbox.max[k] - p[k]) * inv[k];
@@ -259,8 +260,9 @@ impl TriangleBvh {
                     if v < 0.0 || u + v >= 1.0 {
                         continue;
                     }
-                    if f * e2.dot(&q) > 0.0 {
-                        w += if det > 0.0 { -1 } else { 1 };
+                    let along = f * e2.dot(&q);
+                    if along > s_min && along < s_max && !hit(det, along) {
+                        return;
                     }
                 }
             } else {
@@ -268,7 +270,30 @@ impl TriangleBvh {
                 stack.push(node.start + 1);
             }
         }
+    }
+
+    fn ray_winding(&self, p: &P3, dir: &V3) -> i32 {
+        let mut w = 0;
+        self.for_each_ray_hit(p, dir, 0.0, f64::INFINITY, |det, _| {
+            w += if det > 0.0 { -1 } else { 1 };
+            true
+        });
         w
+    }
+
+    /// True when the segment from `a` to `b`, less `end_gap` at each end, crosses a triangle.
+    pub fn segment_hits(&self, a: &P3, b: &P3, end_gap: f64) -> bool {
+        let d = b - a;
+        let len = d.norm();
+        if len <= 2.0 * end_gap {
+            return false;
+        }
+        let mut any = false;
+        self.for_each_ray_hit(a, &(d / len), end_gap, len - end_gap, |_, _| {
+            any = true;
+            false
+        });
+        any
     }
 
     /// Winding number of the (closed, outward-oriented) surface around `p`: the majority of three
@@ -657,6 +682,19 @@ mod tests {
         ];
         let t = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
         Mesh::new(v, t)
+    }
+
+    #[test]
+    fn segments_hit_the_surface_they_cross_and_not_their_trimmed_ends() {
+        let b = TriangleBvh::new(&octahedron());
+        // Through the centre: crosses two faces.
+        assert!(b.segment_hits(&P3::new(-2.0, 0.1, 0.2), &P3::new(2.0, 0.1, 0.2), 0.0));
+        // Wholly outside.
+        assert!(!b.segment_hits(&P3::new(2.0, 2.0, 2.0), &P3::new(3.0, 2.0, 2.0), 0.0));
+        // From inside to a point just past the face x+y+z=1: only the last 0.1 crosses it.
+        let (a, e) = (P3::new(0.1, 0.1, 0.1), P3::new(0.5, 0.4, 0.3));
+        assert!(b.segment_hits(&a, &e, 0.0));
+        assert!(!b.segment_hits(&a, &e, 0.15));
     }
 
     #[test]
