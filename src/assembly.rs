@@ -24,7 +24,17 @@ const TEMPLATE: &str = include_str!("../templates/assembly.scad.tera");
 
 /// Formats a number for .scad text: short, exact enough (1e-6 mm), never `-0`.
 pub fn num(x: f64) -> String {
-    let r = (x * 1e6).round() / 1e6;
+    format_fixed((x * 1e6).round() / 1e6)
+}
+
+/// [`num`] rounded up (towards +inf) at its sixth decimal: for a lower bound that must hold as
+/// printed, such as the rod radius the load needs.
+pub fn num_up(x: f64) -> String {
+    // The small allowance keeps an exact 6-decimal value (3.5 stored as 3.5000000000000004) put.
+    format_fixed((x * 1e6 - 1e-6).ceil() / 1e6)
+}
+
+fn format_fixed(r: f64) -> String {
     let r = if r == 0.0 { 0.0 } else { r };
     let s = format!("{r:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
@@ -258,8 +268,10 @@ pub fn assembly_scad(spec: &AssemblySpec) -> Result<String, tera::Error> {
     ctx.insert("solids", &solids);
     ctx.insert("fixed_ends", &fixed_ends);
     ctx.insert("rods", &rods);
-    ctx.insert("rod_r", &num(spec.rod_radius_mm));
-    ctx.insert("rod_required", &num((spec.rod_required_mm * 100.0).ceil() / 100.0));
+    // Both rounded up at the printed precision, so the rod written is never thinner than the
+    // radius its comment says the load needs.
+    ctx.insert("rod_r", &num_up(spec.rod_radius_mm));
+    ctx.insert("rod_required", &num_up(spec.rod_required_mm));
     ctx.insert("rod_min", &num(crate::rod::MIN_PRINTABLE_RADIUS_MM));
     ctx.insert("rod_max", &num((spec.rod_radius_mm * 3.0).max(20.0).ceil()));
     ctx.insert("rod_embed", &num(spec.rod_embed_mm));
@@ -439,6 +451,16 @@ mod tests {
         assert_eq!(num(-0.0000001), "0");
         assert_eq!(num(3.0), "3");
         assert_eq!(num(1.0 / 3.0), "0.333333");
+    }
+
+    #[test]
+    fn lower_bounds_print_rounded_up() {
+        // The rod comment says what the load needs; the written rod must not read thinner.
+        assert_eq!(num_up(3.8845886), "3.884589");
+        assert_eq!(num_up(3.3414661), "3.341467");
+        assert_eq!(num_up(3.5), "3.5");
+        assert_eq!(num_up(0.1 + 0.2), "0.3");
+        assert_eq!(num_up(2.0 / 3.0), "0.666667");
     }
 
     #[test]

@@ -459,12 +459,10 @@ impl Solid {
             .vertices
             .iter()
             .map(|p| {
-                // +0.0 normalises -0.0 so both weld together.
-                let q = [p.x + 0.0, p.y + 0.0, p.z + 0.0];
-                let key = [q[0].to_bits(), q[1].to_bits(), q[2].to_bits()];
                 let n = ids.len() as u64;
-                *ids.entry(key).or_insert_with(|| {
-                    props.extend_from_slice(&q);
+                *ids.entry(crate::mesh::position_key(p)).or_insert_with(|| {
+                    // +0.0 writes -0.0 as 0.0, as the key welds them.
+                    props.extend_from_slice(&[p.x + 0.0, p.y + 0.0, p.z + 0.0]);
                     n
                 })
             })

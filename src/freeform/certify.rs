@@ -630,6 +630,28 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_certified_minimum_is_found_where_the_local_search_stops_short() {
+        // Twelve contact patches (points in the unit box, random normals and areas; seed 107 of
+        // the scan below): the multi-start local search, the method the report used before, ends
+        // at twice the true minimum. The certified search brackets the minimum, and its twist
+        // attains the upper bound, well below the local search's answer.
+        let c = random_contacts(12, 107);
+        let excl = MotionExclusion::none();
+        let local = min_blocking(&c, &excl, &[]).unwrap();
+        let b = certify(&c, &excl, &[], &CertifyOptions::default()).unwrap();
+        assert!(b.complete && b.upper <= 1.05 * b.lower, "{b:?}");
+        assert!((c.blocking(&b.twist) - b.upper).abs() < 1e-12);
+        assert!(local.value > 1.9 * b.upper, "local {} vs certified {:?}", local.value, b);
+        // The local search, started at the certified twist, confirms it: nothing lower nearby.
+        let polished = min_blocking(&c, &excl, &[b.twist]).unwrap();
+        assert!(polished.value >= b.lower - 1e-12 && polished.value <= b.upper + 1e-12, "{} vs {b:?}", polished.value);
+        // And no allowed twist of a dense sample goes under the lower bound.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let lowest = (0..20_000).map(|_| c.blocking(&random_unit(&mut rng))).fold(f64::INFINITY, f64::min);
+        assert!(lowest >= b.lower - 1e-12, "sample {lowest} under {}", b.lower);
+    }
+
     /// Scan for contact sets where the multi-start local search stops above the certified
     /// minimum (used to pick the case below): `cargo test --release --lib scan_local -- --ignored --nocapture`.
     #[test]

@@ -117,10 +117,7 @@ fn facet_tolerances_with(mesh: &Mesh, smooth: f64) -> Vec<f64> {
     let normals: Vec<Vector3<f64>> = (0..n).map(|t| mesh.normal(t)).collect();
     let areas: Vec<f64> = (0..n).map(|t| mesh.triangle_area(t)).collect();
     // Vertices keyed by exact position, so unwelded meshes work.
-    let key = |v: u32| {
-        let p = mesh.vertices[v as usize];
-        [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
-    };
+    let key = |v: u32| crate::mesh::position_key(&mesh.vertices[v as usize]);
     let mut around: HashMap<[u64; 3], Vec<usize>> = HashMap::new();
     for (t, tri) in mesh.triangles.iter().enumerate() {
         for &v in tri {

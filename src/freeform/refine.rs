@@ -7,7 +7,6 @@
 //! distance) of the patch boundary are split.
 
 use crate::mesh::Mesh;
-use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 
 /// A refined copy of a mesh plus, per new triangle, the input triangle it lies in.
@@ -27,20 +26,7 @@ fn key(a: u32, b: u32) -> (u32, u32) {
 /// Near the boundary of any of several patches, so that shells on one object can share one
 /// refined surface.
 pub(crate) fn refine_near_boundaries(object: &Mesh, shells: &[&[usize]], target: f64, band: f64, max_triangles: usize) -> Refined {
-    // Exact-position weld.
-    let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
-    let mut verts = Vec::new();
-    let vid: Vec<u32> = object
-        .vertices
-        .iter()
-        .map(|p| {
-            let n = ids.len() as u32;
-            *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert_with(|| {
-                verts.push(*p);
-                n
-            })
-        })
-        .collect();
+    let (mut verts, vid) = object.welded_positions();
     let mut tris: Vec<[u32; 3]> =
         object.triangles.iter().map(|t| [vid[t[0] as usize], vid[t[1] as usize], vid[t[2] as usize]]).collect();
     let mut parent: Vec<u32> = (0..tris.len() as u32).collect();
@@ -75,27 +61,7 @@ pub(crate) fn refine_near_boundaries(object: &Mesh, shells: &[&[usize]], target:
             edges.entry(key(a, b)).or_default().push(t as u32);
         }
     }
-    let mut dist = vec![f64::INFINITY; nv];
-    let mut heap = BinaryHeap::new();
-    for v in 0..nv {
-        if on_boundary[v] {
-            dist[v] = 0.0;
-            heap.push(Reverse((0u64, v as u32)));
-        }
-    }
-    while let Some(Reverse((db, v))) = heap.pop() {
-        let d = f64::from_bits(db);
-        if d > dist[v as usize] {
-            continue;
-        }
-        for &w in &adj[v as usize] {
-            let nd = d + (verts[w as usize] - verts[v as usize]).norm();
-            if nd < dist[w as usize] {
-                dist[w as usize] = nd;
-                heap.push(Reverse((nd.to_bits(), w)));
-            }
-        }
-    }
+    let mut dist = crate::mesh::graph::edge_distances(&verts, &adj, &on_boundary);
     // Longest edge first.
     let len = |verts: &Vec<nalgebra::Point3<f64>>, e: (u32, u32)| (verts[e.0 as usize] - verts[e.1 as usize]).norm();
     let mut queue: BinaryHeap<(u64, (u32, u32))> = BinaryHeap::new();

@@ -188,15 +188,7 @@ pub fn extrusion_target(unit: &Mesh, d: &Vector3<f64>) -> Target {
     }
     edge_len /= n.max(1) as f64;
     // Edges between floor and non-floor triangles (exact-position vertex ids).
-    let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
-    let vid: Vec<u32> = unit
-        .vertices
-        .iter()
-        .map(|p| {
-            let k = ids.len() as u32;
-            *ids.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(k)
-        })
-        .collect();
+    let (vid, _) = unit.position_ids();
     let mut edges: HashMap<(u32, u32), Vec<(usize, u32, u32)>> = HashMap::new();
     for (t, tri) in unit.triangles.iter().enumerate() {
         for k in 0..3 {

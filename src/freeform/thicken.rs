@@ -29,8 +29,7 @@ use super::refine::refine_near_boundaries;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
 use nalgebra::{Point3, Vector3};
-use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::HashMap;
 
 /// Refinement stops at this many triangles (bounds memory and time on huge inputs).
 const MAX_REFINED_TRIANGLES: usize = 400_000;
@@ -262,28 +261,8 @@ impl SurfaceRegion {
             a.sort_unstable();
             a.dedup();
         }
-        // Multi-source Dijkstra from the boundary vertices.
-        let mut dist = vec![f64::INFINITY; nv];
-        let mut heap = BinaryHeap::new();
-        for v in 0..nv {
-            if touches[v].0 && touches[v].1 {
-                dist[v] = 0.0;
-                heap.push(Reverse((0u64, v as u32)));
-            }
-        }
-        while let Some(Reverse((dbits, v))) = heap.pop() {
-            let d = f64::from_bits(dbits);
-            if d > dist[v as usize] {
-                continue;
-            }
-            for &w in &adj[v as usize] {
-                let nd = d + (pos[w as usize] - pos[v as usize]).norm();
-                if nd < dist[w as usize] {
-                    dist[w as usize] = nd;
-                    heap.push(Reverse((nd.to_bits(), w)));
-                }
-            }
-        }
+        let boundary: Vec<bool> = touches.iter().map(|&(inside, outside)| inside && outside).collect();
+        let dist = crate::mesh::graph::edge_distances(&pos, &adj, &boundary);
         // Vertices in components without a boundary: wholly inside or outside the patch.
         let far = 1e6;
         let mut values: Vec<f64> = (0..nv)
@@ -809,7 +788,7 @@ fn drop_crumbs(solid: &Solid) -> Mesh {
 pub(crate) fn unpinch(mesh: &mut Mesh, offset: f64) {
     let mut by_pos: HashMap<[u64; 3], Vec<u32>> = HashMap::new();
     for (i, p) in mesh.vertices.iter().enumerate() {
-        by_pos.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_default().push(i as u32);
+        by_pos.entry(crate::mesh::position_key(p)).or_default().push(i as u32);
     }
     let shared: Vec<Vec<u32>> = by_pos.into_values().filter(|v| v.len() > 1).collect();
     if shared.is_empty() {

@@ -84,18 +84,7 @@ pub fn inspect(mesh: &Mesh) -> MeshReport {
         .iter()
         .filter(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
         .count();
-    // Exact-position weld.
-    let mut ids: HashMap<[u64; 3], u32> = HashMap::new();
-    let remap: Vec<u32> = mesh
-        .vertices
-        .iter()
-        .map(|p| {
-            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
-            let n = ids.len() as u32;
-            *ids.entry(key).or_insert(n)
-        })
-        .collect();
-    let nv = ids.len();
+    let (remap, nv) = mesh.position_ids();
     // Directed edge counts.
     let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::new(); // undirected -> (forward, backward)
     let mut degenerate = 0;

@@ -3,17 +3,25 @@
 //! A [`Mesh`] is `V` (#V x 3 vertex positions, millimetres unless a caller says otherwise) and
 //! `F` (#F x 3 vertex indices, counter-clockwise seen from outside). Loading and writing live in
 //! [`io`], topology checks (watertight, oriented, genus) in [`check`], the triangle tree for
-//! distances, ray casts and swept-triangle tests in [`bvh`], the triangle list every writer
+//! distances, ray casts and swept-triangle tests in [`bvh`], distances along edges in [`graph`], the triangle list every writer
 //! uses in [`clean`], the print orientation (least support) in [`orient`].
 
 pub mod bvh;
 pub mod check;
 pub mod clean;
+pub mod graph;
 pub mod io;
 pub mod orient;
 pub mod union_find;
 
 use nalgebra::{Matrix4, Point3, Vector3};
+
+/// The key of the exact position weld, the one rule every stage welds by: two vertices are the
+/// same point when their coordinates are equal as numbers, so -0.0 welds with +0.0 (adding 0.0
+/// turns -0.0 into +0.0 and leaves every other value, NaN included, as it is).
+pub fn position_key(p: &Point3<f64>) -> [u64; 3] {
+    [(p.x + 0.0).to_bits(), (p.y + 0.0).to_bits(), (p.z + 0.0).to_bits()]
+}
 
 /// An indexed triangle mesh (positions in mm, faces counter-clockwise seen from outside).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -84,9 +92,10 @@ impl Aabb {
 }
 
 impl Mesh {
-    /// Ids of the distinct vertex positions (bit-exact): `ids[i]` is vertex `i`'s position id,
-    /// ids numbered in first-seen order; also returns how many there are. Used for
-    /// connectivity where duplicated corners (STL soups, seams) must count as one vertex.
+    /// Ids of the distinct vertex positions (exact weld, see [`position_key`]): `ids[i]` is
+    /// vertex `i`'s position id, ids numbered in first-seen order; also returns how many there
+    /// are. Used for connectivity where duplicated corners (STL soups, seams) must count as one
+    /// vertex.
     pub fn position_ids(&self) -> (Vec<u32>, usize) {
         let mut seen: std::collections::HashMap<[u64; 3], u32> = std::collections::HashMap::new();
         let ids = self
@@ -94,10 +103,25 @@ impl Mesh {
             .iter()
             .map(|p| {
                 let n = seen.len() as u32;
-                *seen.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(n)
+                *seen.entry(position_key(p)).or_insert(n)
             })
             .collect();
         (ids, seen.len())
+    }
+
+    /// The exact weld as a new vertex list: the distinct positions (first-seen order, -0.0
+    /// written as 0.0) and each old vertex's index into them ([`Mesh::position_ids`]).
+    pub fn welded_positions(&self) -> (Vec<Point3<f64>>, Vec<u32>) {
+        let (ids, n) = self.position_ids();
+        let mut positions = vec![Point3::origin(); n];
+        let mut seen = vec![false; n];
+        for (p, &id) in self.vertices.iter().zip(&ids) {
+            if !seen[id as usize] {
+                seen[id as usize] = true;
+                positions[id as usize] = Point3::new(p.x + 0.0, p.y + 0.0, p.z + 0.0);
+            }
+        }
+        (positions, ids)
     }
 
     /// Outward unit normal at each vertex: the area-weighted sum of the normals of the
@@ -311,6 +335,28 @@ mod tests {
             [1, 3, 5], [3, 7, 5], // x=1
         ];
         Mesh::new(v, t)
+    }
+
+    #[test]
+    fn the_weld_joins_equal_numbers_only_and_minus_zero_with_zero() {
+        let m = Mesh::new(
+            vec![
+                Point3::new(0.0, 1.0, 2.0),
+                Point3::new(-0.0, 1.0, 2.0),
+                Point3::new(0.0, 1.0, -0.0),
+                Point3::new(0.0, 1.0, 0.0),
+                Point3::new(0.0, 1.0 + f64::EPSILON, 2.0),
+            ],
+            vec![],
+        );
+        let (ids, n) = m.position_ids();
+        assert_eq!(ids, vec![0, 0, 1, 1, 2]);
+        assert_eq!(n, 3);
+        let (positions, remap) = m.welded_positions();
+        assert_eq!(remap, ids);
+        assert_eq!(positions.len(), 3);
+        assert!(positions.iter().all(|p| p.iter().all(|c| !(c.is_sign_negative() && *c == 0.0))), "{positions:?}");
+        assert_eq!(position_key(&Point3::new(-0.0, 0.0, 0.0)), position_key(&Point3::origin()));
     }
 
     #[test]
