@@ -318,13 +318,20 @@ fn a_rod_radius_below_the_required_one_warns_on_render() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("warning: -D rod_r=1") && err.contains(&format!("{:.2}", (required * 100.0).ceil() / 100.0)), "{err}");
-    // At or above the required radius: no warning.
-    let o = autoconnect()
-        .args(["render", asm.to_str().unwrap(), "--out", d.path().join("ok.stl").to_str().unwrap(), "-D", &format!("rod_r={}", required + 0.5)])
-        .output()
-        .unwrap();
-    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"), "{}", String::from_utf8_lossy(&o.stderr));
+    let shown = autoconnect::assembly::num_up(required);
+    assert!(err.contains("warning: -D rod_r=1") && err.contains(&format!("below the {shown} ")), "{err}");
+    // At or above the required radius, and at the radius the file itself was written with: no
+    // warning (the comment's minimum is never above the rod it sits over).
+    let text = std::fs::read_to_string(&asm).unwrap();
+    let written = text.lines().find_map(|l| l.strip_prefix("rod_r = ")).and_then(|l| l.split(';').next()).unwrap().to_string();
+    assert!(text.contains(&format!("the load needs at least {shown} mm")), "{text}");
+    for value in [written, format!("{}", required + 0.5)] {
+        let o = autoconnect()
+            .args(["render", asm.to_str().unwrap(), "--out", d.path().join("ok.stl").to_str().unwrap(), "--force", "-D", &format!("rod_r={value}")])
+            .output()
+            .unwrap();
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"), "rod_r={value}: {}", String::from_utf8_lossy(&o.stderr));
+    }
 }
 
 #[test]
