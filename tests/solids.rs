@@ -236,7 +236,6 @@ fn a_fully_wrapped_real_can_splits_into_parts_that_each_come_off_despite_its_sca
 }
 
 #[test]
-#[ignore = "open defect (issue 10): the decimated cup leaves one sphere vertex inside the solid; verification drops such shells"]
 fn a_decimated_shell_keeps_the_clearance_and_lets_the_object_slide_out() {
     // A fine sphere in a cup below its equator: the level set comes out at grid resolution,
     // decimation takes it to print resolution, and the checks run on that mesh.
@@ -269,7 +268,7 @@ fn a_decimated_shell_keeps_the_clearance_and_lets_the_object_slide_out() {
 }
 
 #[test]
-#[ignore = "open defect (issue 10): OpenSCAD 2021.01 CGAL asserts on the decimated egg shell polyhedron"]
+#[ignore = "open defect (issue 10): the egg shell's level-set mesh self-intersects where unpinch parted pinched sheets (15 triangles); decimation now refuses it and keeps the grid mesh, which CGAL asserts on"]
 fn a_free_form_assembly_renders_in_openscad_as_in_the_embedded_engine() {
     // A small ellipsoid (40 x 30 x 24 mm) lifted out upwards, held by a free-form shell on a
     // suction cup: the assembly with its print-resolution shell_held.scad, in both engines.
@@ -326,3 +325,4 @@ shape = {{ type = "plane", point = [0, 45, 0], normal = [0, -1, 0] }}
     let gap = (a.min - b.min).abs().max().max((a.max - b.max).abs().max());
     assert!(gap < 0.05, "bounding boxes differ by {gap:.4} mm");
 }
+

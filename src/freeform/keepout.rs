@@ -54,6 +54,35 @@ pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Ve
     out
 }
 
+/// Per triangle of `solid`: it crosses the object, or one of its corners or its centre comes
+/// closer than `min_gap` to it (inside counts as closer), or an object vertex comes closer than
+/// `min_gap` to it: the places [`violations`] reports, by triangle (for the decimation to redo).
+pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Vec<bool> {
+    let sd: Vec<f64> = solid.vertices.par_iter().map(|p| bvh.signed(p, f64::INFINITY).unwrap_or(f64::INFINITY)).collect();
+    let mut flags: Vec<bool> = (0..solid.triangles.len())
+        .into_par_iter()
+        .map(|t| {
+            let tri = solid.triangles[t];
+            if tri.iter().any(|&v| sd[v as usize] < min_gap) {
+                return true;
+            }
+            let c = solid.corners(t);
+            let longest = (c[1] - c[0]).norm().max((c[2] - c[1]).norm()).max((c[0] - c[2]).norm());
+            let dmin = tri.iter().map(|&v| sd[v as usize].abs()).fold(f64::INFINITY, f64::min);
+            if dmin > longest + min_gap {
+                return false;
+            }
+            bvh.closest(&solid.barycentre(t), min_gap).is_some() || bvh.hits_triangle(&c)
+        })
+        .collect();
+    let tree = TriangleBvh::new(solid);
+    let near: Vec<usize> = bvh.boundary_vertices().into_par_iter().filter_map(|q| tree.nearest(&q, min_gap).map(|n| n.triangle)).collect();
+    for t in near {
+        flags[t] = true;
+    }
+    flags
+}
+
 /// Subtracts from `solid` every point closer than `clearance` to a boundary triangle that
 /// comes within `radius` of one of `points`: each such triangle grown by the clearance (the
 /// convex hull of its corners, each surrounded by an icosahedron that contains the ball of that

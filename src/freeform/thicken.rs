@@ -22,7 +22,7 @@
 //! value, so those grid points cost one pruned BVH descent each.
 
 use crate::mesh::bvh::{Nearest, TriangleBvh};
-use super::decimate::{decimate, DecimateOptions};
+use super::decimate::{decimate_clear_of, DecimateOptions};
 use super::distance::{ActiveCells, TargetDistance};
 use super::keepout;
 use super::refine::refine_near_boundaries;
@@ -724,7 +724,9 @@ fn solidify_on(
                 // manifold by position as well as by index before edges are collapsed.
                 let mut m = drop_crumbs(&fine);
                 unpinch(&mut m, 1e-3);
-                let out = decimate(&m, d);
+                // No chord may come closer to the object than the checks below allow where
+                // the grid mesh does not (`keepout::violations`, `verify::ClearanceReport::ok`).
+                let out = decimate_clear_of(&m, d, &|mesh: &Mesh| keepout::violating_triangles(bvh, mesh, 0.5 * opts.clearance_mm));
                 stats.decimated = out.decimated;
                 stats.decimation_deviation_mm = out.deviation_mm;
                 lap(&format!("decimated {} -> {} tris, deviation {:.4} mm", out.fine_triangles, out.mesh.triangles.len(), out.deviation_mm));

@@ -185,16 +185,7 @@ impl TriangleBvh {
             .map(|t| {
                 let tri = b.tris[t];
                 let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
-                let r = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
-                let me = SweptTriangle::new(&tri, &V3::zeros());
-                let mut crosses = false;
-                b.for_each_within(&c, r + eps, |u, _, _| {
-                    if crosses || u == t || b.corner_ids[u].iter().any(|x| b.corner_ids[t].contains(x)) {
-                        return;
-                    }
-                    crosses = me.touches_triangle(&b.tris[u]);
-                });
-                crosses || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
+                b.meets_another(t, false, eps) || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
             })
             .collect();
         if bad.iter().any(|&x| x) {
@@ -211,6 +202,62 @@ impl TriangleBvh {
             b.unreliable = vec![false; n];
         }
         b
+    }
+
+    /// Per triangle: it meets another triangle of the surface anywhere but along the corners
+    /// and edges the two share (corners welded by exact position), or it is degenerate. Pairs
+    /// without a common corner meet when the separating-axis test finds them touching; pairs
+    /// with one common corner meet when the edge of either opposite that corner touches the
+    /// other (their intersection is convex and contains the corner, so any other common point
+    /// makes one of those edges touch); pairs with a common edge meet when they are folded onto
+    /// each other (opening angle at the edge below [`FOLD_ANGLE`]); a repeated triangle meets its
+    /// twin. Conservative: touching counts as meeting, so a mesh with no triangle flagged has no
+    /// self-intersection.
+    pub fn self_intersecting(&self) -> Vec<bool> {
+        use rayon::prelude::*;
+        let diag = (self.bbox().max - self.bbox().min).norm().max(1e-9);
+        let eps = 1e-6 * diag;
+        (0..self.tris.len())
+            .into_par_iter()
+            .map(|t| self.face_normals[t].norm_squared() == 0.0 || self.meets_another(t, true, eps))
+            .collect()
+    }
+
+    /// True when triangle `t` meets another triangle (see [`Self::self_intersecting`]); with
+    /// `adjacent` false only triangles without a common corner are tested.
+    fn meets_another(&self, t: usize, adjacent: bool, eps: f64) -> bool {
+        let tri = &self.tris[t];
+        let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
+        let r = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+        let me = SweptTriangle::new(tri, &V3::zeros());
+        let ids = &self.corner_ids[t];
+        let mut meets = false;
+        self.for_each_within(&c, r + eps, |u, _, _| {
+            if meets || u == t {
+                return;
+            }
+            let other = &self.corner_ids[u];
+            let shared: Vec<usize> = (0..3).filter(|&k| other.contains(&ids[k])).collect();
+            meets = match shared.len() {
+                0 => me.touches_triangle(&self.tris[u]),
+                _ if !adjacent => false,
+                1 => {
+                    let k = shared[0];
+                    let j = other.iter().position(|x| *x == ids[k]).unwrap_or(0);
+                    let (a1, a2) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                    let o = &self.tris[u];
+                    let (b1, b2) = (o[(j + 1) % 3], o[(j + 2) % 3]);
+                    segment_touches_triangle(&a1, &a2, o) || segment_touches_triangle(&b1, &b2, tri)
+                }
+                2 => {
+                    let k = (0..3).find(|k| !shared.contains(k)).unwrap_or(0);
+                    let j = (0..3).find(|&j| !ids.contains(&other[j])).unwrap_or(0);
+                    folded(&tri[(k + 1) % 3], &tri[(k + 2) % 3], &tri[k], &self.tris[u][j])
+                }
+                _ => true,
+            };
+        });
+        meets
     }
 
     /// Number of triangles [`Self::with_robust_signs`] found unreliable for the sign.
@@ -475,6 +522,36 @@ impl TriangleBvh {
         }
         false
     }
+}
+
+/// Opening angle (radians) at a common edge below which [`TriangleBvh::self_intersecting`]
+/// counts two triangles as folded onto each other: exact folding up to the rounding of a few
+/// ulps in the angle.
+pub const FOLD_ANGLE: f64 = 1e-6;
+
+/// True when the segment `a`-`b` touches triangle `t` (separating axes; touching counts, and a
+/// segment lying in the triangle's plane is tested conservatively).
+fn segment_touches_triangle(a: &P3, b: &P3, t: &[P3; 3]) -> bool {
+    SweptTriangle::new(&[*a; 3], &(b - a)).touches_triangle(t)
+}
+
+/// True when the triangles (`p`, `q`, `c`) and (`q`, `p`, `d`) on the common edge `p`-`q` lie
+/// folded onto each other: `c` and `d` on the same side of the edge, the half-planes at an
+/// angle below [`FOLD_ANGLE`] (a degenerate side counts as folded).
+fn folded(p: &P3, q: &P3, c: &P3, d: &P3) -> bool {
+    let Some(e) = (q - p).try_normalize(0.0) else {
+        return true;
+    };
+    let perp = |x: &P3| {
+        let v = x - p;
+        v - e * v.dot(&e)
+    };
+    let (u, v) = (perp(c), perp(d));
+    let (lu, lv) = (u.norm(), v.norm());
+    if !(lu > 0.0 && lv > 0.0) {
+        return true;
+    }
+    u.dot(&v) / (lu * lv) > FOLD_ANGLE.cos()
 }
 
 /// Squared distance from `p` to a box (0 inside).

@@ -159,6 +159,61 @@ pub fn collapse_short_edges(mesh: &Mesh, eps: f64) -> (Mesh, usize) {
     (compact(&Mesh { vertices: v, triangles: kept }), done)
 }
 
+/// Removes folded spikes: a vertex with exactly three triangles `(v, a, b)`, `(v, b, c)`,
+/// `(v, c, a)`, one of them flagged in `bad` (a self-intersection, see
+/// [`crate::mesh::bvh::TriangleBvh::self_intersecting`]), is dropped and its three triangles
+/// replaced by `(a, b, c)`, which keeps the surface closed and oriented (a level-set mesher's
+/// zero-volume fins are such tetrahedral spikes). Skipped where `(a, b, c)` already exists.
+/// Returns the mesh (unused vertices dropped) and how many spikes were removed.
+pub fn remove_folded_spikes(mesh: &Mesh, bad: &[bool]) -> (Mesh, usize) {
+    let mut around: Vec<Vec<usize>> = vec![Vec::new(); mesh.vertices.len()];
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        for &x in t {
+            around[x as usize].push(i);
+        }
+    }
+    let mut faces: std::collections::HashSet<[u32; 3]> = mesh.triangles.iter().map(|t| sorted(*t)).collect();
+    let mut alive = vec![true; mesh.triangles.len()];
+    let mut added = Vec::new();
+    for v in 0..mesh.vertices.len() as u32 {
+        let fan = &around[v as usize];
+        if fan.len() != 3 || !fan.iter().any(|&t| bad.get(t).copied().unwrap_or(false)) || !fan.iter().all(|&t| alive[t]) {
+            continue;
+        }
+        // The edge opposite v in each fan triangle, in that triangle's direction.
+        let mut next: HashMap<u32, u32> = HashMap::new();
+        for &t in fan {
+            let tri = mesh.triangles[t];
+            let k = tri.iter().position(|&x| x == v).unwrap_or(0);
+            next.insert(tri[(k + 1) % 3], tri[(k + 2) % 3]);
+        }
+        let Some(&a) = next.keys().min() else { continue };
+        let Some(&b) = next.get(&a) else { continue };
+        let Some(&c) = next.get(&b) else { continue };
+        let face = [a, b, c];
+        if next.len() != 3 || next.get(&c) != Some(&a) || a == b || b == c || c == a || faces.contains(&sorted(face)) {
+            continue;
+        }
+        for &t in fan {
+            alive[t] = false;
+        }
+        faces.insert(sorted(face));
+        added.push(face);
+    }
+    let done = added.len();
+    if done == 0 {
+        return (mesh.clone(), 0);
+    }
+    let mut kept: Vec<[u32; 3]> = mesh.triangles.iter().zip(&alive).filter(|(_, &l)| l).map(|(t, _)| *t).collect();
+    kept.extend(added);
+    (compact(&Mesh { vertices: mesh.vertices.clone(), triangles: kept }), done)
+}
+
+fn sorted(mut t: [u32; 3]) -> [u32; 3] {
+    t.sort_unstable();
+    t
+}
+
 /// A triangle whose height over its longest edge is below this fraction of that edge is a
 /// sliver: `f32` arithmetic (a slicer's, admesh's) gets its normal wrong by more than 0.001.
 pub const SLIVER_ASPECT: f64 = 2e-4;
