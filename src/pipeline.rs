@@ -138,6 +138,9 @@ struct PlacedCandidate {
     rods: RodPlan,
     /// Geometric checks that failed so far.
     failures: Vec<CheckFailure>,
+    /// Warnings about this candidate, without its id: they are labelled once ranking has given
+    /// the candidate its final id ([`candidate_warnings`]).
+    notes: Vec<String>,
 }
 
 /// The id (and folder name) of the candidate ranked `index` (0-based): `c01`, `c02`, ...
@@ -181,9 +184,9 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
     let root = claim.staging().to_path_buf();
     write_library(&root.join("lib"))?;
     let bodies = [Body::of(&scene.held), Body::of(&scene.base)];
-    let built = stages.run("assembly", "writing assemblies", |_| write_assemblies(&root, &scene, &designs, &pairings, &bodies, &mut warnings))?;
+    let built = stages.run("assembly", "writing assemblies", |_| write_assemblies(&root, &scene, &designs, &pairings, &bodies))?;
     let built = match opts.engine {
-        Some(engine) => stages.run("render", "rendering print-ready meshes", |_| render_connectors(&root, &scene, &bodies, built, engine, &mut warnings))?,
+        Some(engine) => stages.run("render", "rendering print-ready meshes", |_| render_connectors(&root, &scene, &bodies, built, engine))?,
         None => built
             .into_iter()
             .map(|mut b| {
@@ -193,6 +196,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
             .collect(),
     };
     let (built, dropped) = rank(&root, built, opts.only_valid)?;
+    warnings.extend(candidate_warnings(&built));
     let mut report = build_report(&scene, &built, warnings, Vec::new());
     report.dropped = dropped;
     if opts.engine.is_some() {
@@ -229,12 +233,11 @@ fn write_assemblies(
     designs: &[Vec<SideDesign>; 2],
     pairings: &[Pairing],
     bodies: &[Option<Body>; 2],
-    warnings: &mut Vec<String>,
 ) -> Result<Vec<BuiltCandidate>, PipelineError> {
     let obstacles = [scene.held.solid_mesh(OBSTACLE_PROXY_EXTENT_MM), scene.base.solid_mesh(OBSTACLE_PROXY_EXTENT_MM)];
     let mut built = Vec::new();
     for (ci, pairing) in pairings.iter().enumerate() {
-        let placed = place_candidate(root, scene, designs, pairing, candidate_id(ci), &obstacles, bodies, warnings)?;
+        let placed = place_candidate(root, scene, designs, pairing, candidate_id(ci), &obstacles, bodies)?;
         let dir = root.join(&placed.id);
         let files = assembly::write_candidate(&dir, &placed.id, "../lib", scene, [&placed.sides[0], &placed.sides[1]], &placed.rods)
             .map_err(|e| PipelineError::Assembly(placed.id.clone(), e))?;
@@ -259,11 +262,9 @@ fn place_candidate(
     id: String,
     obstacles: &[Mesh; 2],
     bodies: &[Option<Body>; 2],
-    warnings: &mut Vec<String>,
 ) -> Result<PlacedCandidate, PipelineError> {
     let sides = [designs[0][pairing.held].clone(), designs[1][pairing.base].clone()];
     let pair = placement::place_pair(root, scene, sides, bodies)?;
-    warnings.extend(pair.notes.iter().map(|n| format!("{id}: {n}")));
     if scene.settings.rod_count > 1 && pair.sides.iter().all(|s| matches!(s, SideDesign::Mechanical { .. })) {
         return Err(PipelineError::Unsupported {
             job: scene.settings.job_name.clone(),
@@ -283,7 +284,7 @@ fn place_candidate(
             }
         }
     }
-    Ok(PlacedCandidate { id, sides: pair.sides, rods, failures })
+    Ok(PlacedCandidate { id, sides: pair.sides, rods, failures, notes: pair.notes })
 }
 
 /// The meshes stage: every candidate's connector rendered, checked and written (in parallel).
@@ -294,7 +295,6 @@ fn render_connectors(
     bodies: &[Option<Body>; 2],
     mut built: Vec<BuiltCandidate>,
     engine: Engine,
-    warnings: &mut Vec<String>,
 ) -> Result<Vec<BuiltCandidate>, PipelineError> {
     use rayon::prelude::*;
     let printed: Vec<(String, usize)> = [&scene.held, &scene.base]
@@ -322,7 +322,7 @@ fn render_connectors(
         let c = r.map_err(|e| PipelineError::Connector(b.placed.id.clone(), e))?;
         for (name, check) in &c.shell_checks {
             if let Err(why) = check {
-                warnings.push(format!("candidate {}: the fused connector fails against '{name}': {why}", b.placed.id));
+                b.placed.notes.push(format!("the fused connector fails against '{name}': {why}"));
                 b.placed.failures.push(CheckFailure::ShellObject { object: name.clone(), detail: why.to_string() });
             }
         }
@@ -340,6 +340,11 @@ fn render_connectors(
         b.connector = Some(c);
     }
     Ok(built)
+}
+
+/// The candidates' own warnings, each labelled with the candidate's final (ranked) id.
+fn candidate_warnings(built: &[BuiltCandidate]) -> Vec<String> {
+    built.iter().flat_map(|b| b.placed.notes.iter().map(move |n| format!("{}: {n}", b.placed.id))).collect()
 }
 
 /// Orders the candidates valid first (each group in design order), renumbers them `c01`... and
