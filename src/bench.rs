@@ -3,8 +3,8 @@
 //!
 //! It measures what the issues set targets for: holder optimisation per type and per object,
 //! the embedded renderer against the OpenSCAD binary on an assembly with a 10k-triangle
-//! polyhedron, free-form shell generation / clustering / thickening on the shared meshes, and
-//! preview rendering of nine candidates.
+//! polyhedron, free-form shell generation / clustering / thickening on the shared meshes,
+//! preview rendering of nine candidates, and shape detection on meshes (10k triangles < 1 s).
 
 use crate::holders::optimize::{self, Load};
 use crate::holders::{table, HolderKind};
@@ -67,9 +67,68 @@ pub fn run(quick: bool) -> Result<()> {
     row("optimise all holders of a pipe", "3 pipe clamps", cyl_total, "< 200 ms");
     crate::render::bench::bench_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t))?;
     crate::pictures::bench_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t))?;
+    detect_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t))?;
     if !quick {
         // Shell generation, clustering and thickening on the shared meshes (minutes).
         crate::freeform::bench::bench_rows(1, &mut |s, i, ms, t| row(s, i, ms, t))?;
+    }
+    Ok(())
+}
+
+/// A closed box of `size` (mm) with about `n` triangles, for timing detection without files.
+pub fn bench_box(size: [f64; 3], n: usize) -> crate::mesh::Mesh {
+    use crate::mesh::Mesh;
+    use nalgebra::{Point3, Vector3};
+    let area = 2.0 * (size[0] * size[1] + size[1] * size[2] + size[0] * size[2]);
+    let h = (2.0 * area / n as f64).sqrt();
+    let mut m = Mesh::default();
+    for k in 0..3 {
+        for s in [-1.0, 1.0] {
+            let n = Vector3::ith(k, s);
+            let (a, b) = (Vector3::ith((k + 1) % 3, 1.0), Vector3::ith((k + 2) % 3, s));
+            let (la, lb) = (size[(k + 1) % 3], size[(k + 2) % 3]);
+            let (na, nb) = (((la / h).ceil() as usize).max(1), ((lb / h).ceil() as usize).max(1));
+            let c = Point3::from(n * (size[k] / 2.0));
+            let base = m.vertices.len() as u32;
+            for j in 0..=nb {
+                for i in 0..=na {
+                    m.vertices.push(c + a * ((i as f64 / na as f64 - 0.5) * la) + b * ((j as f64 / nb as f64 - 0.5) * lb));
+                }
+            }
+            let id = |i: usize, j: usize| base + (j * (na + 1) + i) as u32;
+            for j in 0..nb {
+                for i in 0..na {
+                    m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                    m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                }
+            }
+        }
+    }
+    m.weld(1e-6)
+}
+
+/// Shape detection (`src/detect/`): the shared peg, potted-meat can and boot (10k triangles, at
+/// the tolerance its wrinkles need) and a procedural 10k-triangle board, each with its
+/// triangle count and the shapes found.
+pub fn detect_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> Result<()> {
+    use crate::detect::{detect_shapes, DetectOptions};
+    let mut inputs: Vec<(String, crate::mesh::Mesh, Option<f64>)> = vec![("board 300x150x18".into(), bench_box([300.0, 150.0, 18.0], 10_000), None)];
+    match crate::freeform::bench::shared_public_dir() {
+        Some(dir) => {
+            for (name, file, scale, tol) in [("peg", "peg.obj", 1000.0, None), ("potted-meat can", "meatcan.obj", 10.0, None), ("boot", "boot.obj", 1000.0, Some(4.0))] {
+                if let Ok(m) = crate::freeform::bench::load_bench_mesh(&dir, file, scale, 0.0) {
+                    inputs.push((name.to_string(), m, tol));
+                }
+            }
+        }
+        None => println!("note: shared/meshes/public not found; detection timed on the procedural board only"),
+    }
+    for (name, mesh, tol) in inputs {
+        let opts = DetectOptions { tolerance_mm: tol, ..Default::default() };
+        let found = detect_shapes(&mesh, &opts).map(|d| d.shapes.len()).unwrap_or(0);
+        let ms = time_ms(reps, || detect_shapes(&mesh, &opts));
+        let input = format!("{name} ({}k tris, {found} shapes)", (mesh.triangles.len() as f64 / 1000.0).round());
+        row("detect shapes", &input, ms, if mesh.triangles.len() >= 9000 { "< 1000 ms" } else { "" });
     }
     Ok(())
 }

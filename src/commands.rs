@@ -198,3 +198,114 @@ pub fn bench(quick: bool) -> Result<u8> {
     crate::bench::run(quick)?;
     Ok(0)
 }
+
+/// Parses a length unit name (`mm`, `cm`, `m`, `in`).
+fn parse_unit(s: &str) -> Result<crate::units::LengthUnit> {
+    use crate::units::LengthUnit;
+    Ok(match s {
+        "mm" => LengthUnit::Mm,
+        "cm" => LengthUnit::Cm,
+        "m" => LengthUnit::M,
+        "in" => LengthUnit::In,
+        other => bail!("--units {other}: use mm, cm, m or in"),
+    })
+}
+
+/// `autoconnect detect`: the standard shapes on a mesh, as job-file lines (stdout) or JSON.
+/// Exit 0 when at least one shape was found, 1 (with the closest refused shape named) when not.
+pub fn detect(mesh_path: &Path, units: &str, tolerance: Option<f64>, angle: f64, seed: u64, json: bool) -> Result<u8> {
+    use crate::detect::{self, describe, DetectOptions};
+    let unit = parse_unit(units)?;
+    let raw = io::load(mesh_path)?;
+    let mesh = raw.transformed(&nalgebra::Matrix4::new_scaling(unit.to_mm()));
+    let t = std::time::Instant::now();
+    let det = detect::detect_shapes(&mesh, &DetectOptions { tolerance_mm: tolerance, angle_deg: angle, seed })
+        .map_err(|e| anyhow::anyhow!("{}: {e}", mesh_path.display()))?;
+    let ms = t.elapsed().as_secs_f64() * 1000.0;
+    let kinds = crate::holders::HolderKind::ALL;
+    let entries = describe::entries(&det, &kinds);
+    if json {
+        let v = serde_json::json!({
+            "schema": "autoconnect-detect/1",
+            "file": mesh_path.display().to_string(),
+            "units": { "length": "mm", "angle": "deg", "time": "ms" },
+            "mesh_units": units,
+            "frame": "the mesh's own axes, scaled to mm",
+            "triangles": mesh.triangles.len(),
+            "noise_mm": det.noise_mm,
+            "tolerance_mm": det.tolerance_mm,
+            "tolerance_auto": det.tolerance_auto,
+            "angle_deg": det.angle_deg,
+            "seed": det.seed,
+            "time_ms": (ms * 10.0).round() / 10.0,
+            "shapes": entries,
+            "rejected": det.rejected.iter().map(|r| serde_json::json!({"shape": r.description, "area_mm2": r.area_mm2, "reason": r.reason})).collect::<Vec<_>>(),
+            "notes": det.notes,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "# {}: {} triangles in {units}, shown in mm; surface noise {:.3} mm, tolerance {:.3} mm ({}), normals within {:.0} deg, seed {seed}; {:.0} ms",
+            mesh_path.display(),
+            mesh.triangles.len(),
+            det.noise_mm,
+            det.tolerance_mm,
+            if det.tolerance_auto { "3 x noise" } else { "given" },
+            det.angle_deg,
+            ms
+        );
+        if !det.shapes.is_empty() {
+            println!(
+                "# Shapes in the mesh's own frame: paste one into an [[object]] with mesh = \"{}\", mesh_units = \"{units}\", units = \"mm\" and no rotate_deg / translate.",
+                mesh_path.display()
+            );
+        }
+        for (d, e) in det.shapes.iter().zip(&entries) {
+            let mut info = format!(
+                "# {}: {:.0} mm^2, residual {:.3} mm rms ({:.3} max), {:.0}% of its region fits",
+                describe::label(d),
+                d.area_mm2,
+                d.residual_rms_mm,
+                d.residual_max_mm,
+                100.0 * d.fit_fraction
+            );
+            if let Some(u) = e.usable_mm {
+                info += &format!(", usable {:.1} mm", u[1] - u[0]);
+            }
+            if let Some(a) = e.arc_deg {
+                info += &format!(", arc {a:.0} deg");
+            }
+            if let Some(dp) = e.depth_mm {
+                info += &format!(", {dp:.0} mm deep");
+            }
+            if let Some(u) = e.usable_diameter_mm {
+                info += &format!(", free disc D{u:.0}");
+            }
+            if !d.faces.is_empty() {
+                info += &format!(", faces {}", d.faces.join(" "));
+            }
+            println!("{info}");
+            println!("#   holders: {}", if e.holders.is_empty() { "none fit".to_string() } else { e.holders.join(", ") });
+            for w in &e.too_small {
+                println!("#   {w}");
+            }
+            println!("{}", e.toml);
+        }
+        for n in &det.notes {
+            eprintln!("note: {n}");
+        }
+    }
+    if det.shapes.is_empty() {
+        let e = match (det.tolerance_auto, detect::NOISE_MULTIPLE * det.noise_mm > det.tolerance_mm) {
+            (false, true) => detect::DetectError::TooNoisy(format!(
+                "the surface noise ({:.3} mm) is more than a third of the tolerance {:.3} mm, and no shape was found: raise --tolerance to at least {:.2} mm",
+                det.noise_mm,
+                det.tolerance_mm,
+                detect::NOISE_MULTIPLE * det.noise_mm
+            )),
+            _ => detect::DetectError::NothingFound(det.nothing_found()),
+        };
+        bail!("{}: {e}", mesh_path.display());
+    }
+    Ok(0)
+}

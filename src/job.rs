@@ -208,6 +208,43 @@ pub enum ShapeSpec {
     },
 }
 
+/// `shape = ...`: a labelled shape, or `"detect"` (also `{ type = "detect", tolerance_mm = ..,
+/// angle_deg = .. }`) to find the attachment areas on the object's mesh (`src/detect/`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShapeRequest {
+    /// A shape typed by the user.
+    Given(ShapeSpec),
+    /// Find the shapes on the mesh.
+    Detect(DetectSpec),
+}
+
+/// Options of `shape = { type = "detect", ... }`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectSpec {
+    /// Distance tolerance in mm (default: three times the measured surface noise).
+    pub tolerance_mm: Option<f64>,
+    /// Normal tolerance in degrees (default 20).
+    pub angle_deg: Option<f64>,
+}
+
+impl<'de> Deserialize<'de> for ShapeRequest {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match toml::Value::deserialize(d)? {
+            toml::Value::String(w) if w == "detect" => Ok(ShapeRequest::Detect(DetectSpec::default())),
+            toml::Value::String(w) => Err(D::Error::custom(format!(
+                "shape = \"{w}\": write shape = \"detect\" or a table such as {{ type = \"cylinder\", point = [..], axis = [..], diameter = .. }}"
+            ))),
+            toml::Value::Table(mut t) if t.get("type").and_then(|x| x.as_str()) == Some("detect") => {
+                t.remove("type");
+                DetectSpec::deserialize(toml::Value::Table(t)).map(ShapeRequest::Detect).map_err(|e| D::Error::custom(e.message()))
+            }
+            other => ShapeSpec::deserialize(other).map(ShapeRequest::Given).map_err(|e| D::Error::custom(e.message())),
+        }
+    }
+}
+
 /// `holder = ...`: `"auto"`, `"free_form"` or a holder type name.
 pub type HolderChoice = String;
 
@@ -292,6 +329,9 @@ pub struct ObjectSection {
     pub mesh: Option<PathBuf>,
     /// Unit of the mesh's vertices (default: the job's `units`).
     pub mesh_units: Option<LengthUnit>,
+    /// Extra factor the mesh is scaled by after `mesh_units` (default 1), e.g. a downloaded
+    /// model at another size.
+    pub mesh_scale: Option<f64>,
     /// XYZ Euler angles in degrees (OpenSCAD's `rotate`), applied before `translate`.
     #[serde(default)]
     pub rotate_deg: [f64; 3],
@@ -305,8 +345,8 @@ pub struct ObjectSection {
     /// Holder choice.
     #[serde(default = "default_holder")]
     pub holder: HolderChoice,
-    /// The labelled attachment shape.
-    pub shape: Option<ShapeSpec>,
+    /// The labelled attachment shape, or a request to detect it on the mesh.
+    pub shape: Option<ShapeRequest>,
     /// The object is itself printed and fused to the rod instead of being held.
     #[serde(default)]
     pub printed: bool,
@@ -333,6 +373,16 @@ pub struct ObjectSection {
     pub clearance_mm: f64,
     /// Holdability threshold (normalised), default 0.1.
     pub holdability_threshold: Option<f64>,
+}
+
+impl ObjectSection {
+    /// The shape typed in the job, if any (not a detection request).
+    pub fn labelled_shape(&self) -> Option<&ShapeSpec> {
+        match &self.shape {
+            Some(ShapeRequest::Given(s)) => Some(s),
+            _ => None,
+        }
+    }
 }
 
 /// A parsed, validated job with its location (mesh paths resolved).
@@ -473,8 +523,15 @@ fn validate_object(o: &ObjectSection) -> Result<(), String> {
     if o.mesh.is_none() && o.shape.is_none() {
         return Err("needs a mesh, a shape, or both".into());
     }
-    if let Some(s) = &o.shape {
-        validate_shape(s)?;
+    match &o.shape {
+        Some(ShapeRequest::Given(s)) => validate_shape(s)?,
+        Some(ShapeRequest::Detect(d)) => validate_detect(o, d)?,
+        None => {}
+    }
+    if let Some(k) = o.mesh_scale {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(format!("mesh_scale must be a positive number, got {k}"));
+        }
     }
     match o.holder.as_str() {
         "auto" => {}
@@ -490,12 +547,15 @@ fn validate_object(o: &ObjectSection) -> Result<(), String> {
                     crate::holders::HolderKind::ALL.map(|k| k.name()).join(", ")
                 )
             })?;
-            if o.shape.is_none() {
-                return Err(format!("holder = \"{name}\" needs a labelled shape"));
-            }
-            let shape_type = shape_type_name(o.shape.as_ref().unwrap());
-            if !crate::holders::applies_to(kind, shape_type) {
-                return Err(format!("holder '{name}' does not fit a {shape_type}"));
+            match &o.shape {
+                None => return Err(format!("holder = \"{name}\" needs a labelled shape (or shape = \"detect\" to find one on the mesh)")),
+                Some(ShapeRequest::Given(shape)) => {
+                    let shape_type = shape_type_name(shape);
+                    if !crate::holders::applies_to(kind, shape_type) {
+                        return Err(format!("holder '{name}' does not fit a {shape_type}"));
+                    }
+                }
+                Some(ShapeRequest::Detect(_)) => {}
             }
             let _ = kind;
         }
@@ -560,6 +620,26 @@ pub fn shape_type_name(s: &ShapeSpec) -> &'static str {
         ShapeSpec::BoxEdge { .. } => "box_edge",
         ShapeSpec::Plane { .. } => "plane",
     }
+}
+
+fn validate_detect(o: &ObjectSection, d: &DetectSpec) -> Result<(), String> {
+    if o.mesh.is_none() {
+        return Err("shape = \"detect\" needs a mesh to find the shapes on".into());
+    }
+    if o.printed || o.holder == "free_form" {
+        return Err("shape = \"detect\" finds areas for mechanical holders; it does not go with printed = true or holder = \"free_form\"".into());
+    }
+    if let Some(t) = d.tolerance_mm {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(format!("shape detect tolerance_mm must be a positive length in mm, got {t}"));
+        }
+    }
+    if let Some(a) = d.angle_deg {
+        if !(a.is_finite() && (1.0..=60.0).contains(&a)) {
+            return Err(format!("shape detect angle_deg must be between 1 and 60 degrees, got {a}"));
+        }
+    }
+    Ok(())
 }
 
 fn validate_shape(s: &ShapeSpec) -> Result<(), String> {

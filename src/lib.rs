@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod assembly;
+pub mod detect;
 pub mod freeform;
 pub mod fsout;
 pub mod holders;
@@ -25,6 +26,7 @@ pub mod render;
 pub mod report;
 pub mod rod;
 pub mod scene;
+pub mod shape;
 pub mod slicer;
 pub mod units;
 pub mod pictures;

@@ -97,6 +97,27 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Find standard shapes (cylinders, rectangular prisms, box edges, planes) on a mesh and
+    /// print them as job-file `shape = {...}` lines (mm).
+    Detect {
+        /// OBJ, STL, OFF or 3MF.
+        mesh: PathBuf,
+        /// Unit of the mesh's coordinates: mm, cm, m or in.
+        #[arg(long, default_value = "mm")]
+        units: String,
+        /// Distance tolerance in mm (default: three times the measured surface noise).
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Normal tolerance in degrees.
+        #[arg(long, default_value_t = autoconnect::detect::DEFAULT_ANGLE_DEG)]
+        angle: f64,
+        /// Seed of the random sampling.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Measure the pipeline's stages on the built-in and reference inputs.
     Bench {
         /// Fewer repetitions.
@@ -117,6 +138,7 @@ fn main() -> ExitCode {
         Command::Demo { out, force } => c::demo(&out, force),
         Command::Preview { job, out, force } => c::preview(&job, &out, force),
         Command::Pick { dir, id, out, force } => c::pick(&dir, &id, &out, force),
+        Command::Detect { mesh, units, tolerance, angle, seed, json } => c::detect(&mesh, &units, tolerance, angle, seed, json),
         Command::Bench { quick } => c::bench(quick),
     };
     match result {

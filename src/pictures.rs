@@ -89,6 +89,13 @@ fn object_items(scene: &Scene, grey: bool, skip: &[String]) -> (Vec<Item>, Vec<(
                 legend.push((color, format!("{} ({role}): mesh", o.name)));
             }
         }
+        if let (false, Some(det)) = (grey, &o.detection) {
+            // The standard shapes found on the mesh, labelled (src/preview/detected.rs).
+            items.extend(crate::preview::detected::detected_items(det, |k| palette(k + 1)));
+            if !det.shapes.is_empty() {
+                legend.push((palette(1), format!("{}: {} detected shape(s)", o.name, det.shapes.len())));
+            }
+        }
         if let Some(s) = &o.shape {
             let proxy = s.proxy_mesh(extent, 48);
             let alpha = if o.mesh.is_some() { 0.3 } else { 0.45 };

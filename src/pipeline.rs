@@ -5,6 +5,7 @@
 //! half-written result (and an existing folder is replaced only with `force`).
 
 use crate::assembly::{self, AssemblySide, AssemblySpec, RodEnd};
+use crate::detect::area::AttachmentArea;
 use crate::freeform::{self, FreeFormOptions, ShellCandidate};
 use crate::holders::optimize::{self, HolderDesign, Load, OptimizeError};
 use crate::holders::{table, HolderKind};
@@ -114,7 +115,8 @@ pub struct ConnectOutcome {
 /// One side's design option.
 #[derive(Clone, Debug)]
 enum SideOption {
-    Mechanical { design: HolderDesign, pose: Matrix4<f64> },
+    /// `area`: the id of the attachment area it grips (`shape` or a detected shape's id).
+    Mechanical { design: HolderDesign, pose: Matrix4<f64>, area: String },
     /// A free-form shell: `solid` takes the rod; `extra_parts` are the other parts of a split
     /// shell (printed separately, snapped on), each with the direction it comes off.
     Shell { shell: Box<ShellCandidate>, solid: Mesh, removal: Vector3<f64>, extra_parts: Vec<freeform::split::ShellPart> },
@@ -219,13 +221,10 @@ pub fn lever_arm_mm(kind: HolderKind, pose: &Matrix4<f64>, com: &Point3<f64>, gr
     }
 }
 
-/// Holder kinds to try for an object: the one named, or every kind that fits its shape.
-fn kinds_for(o: &PlacedObject) -> Vec<HolderKind> {
-    let Some(shape) = &o.shape else { return vec![] };
-    match HolderKind::from_name(&o.section.holder) {
-        Some(k) => vec![k],
-        None => HolderKind::ALL.into_iter().filter(|&k| crate::holders::applies_to(k, shape.type_name())).collect(),
-    }
+/// Holder kinds to try on an attachment area: the one the object names, or every kind that fits
+/// the area's shape.
+fn kinds_for(o: &PlacedObject, area: &AttachmentArea) -> Vec<HolderKind> {
+    o.allowed_kinds().into_iter().filter(|&k| crate::holders::applies_to(k, area.shape.type_name())).collect()
 }
 
 /// Optimises every applicable mechanical holder for `o`, whose anchor must face `toward`.
@@ -236,15 +235,21 @@ fn mechanical_options(
     toward: &Point3<f64>,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<SideOption>, PipelineError> {
-    let shape = o.shape.as_ref().expect("structured");
     let mut out = Vec::new();
     let mut reasons = Vec::new();
-    let results: Vec<(HolderKind, Result<(HolderDesign, Matrix4<f64>), OptimizeError>)> = {
+    // Every applicable holder on every attachment area; an area too small for a holder is a
+    // skipped option with the numbers.
+    let jobs: Vec<(&AttachmentArea, HolderKind)> = o.areas.iter().flat_map(|a| kinds_for(o, a).into_iter().map(move |k| (a, k))).collect();
+    let results: Vec<(HolderKind, &AttachmentArea, Result<(HolderDesign, Matrix4<f64>), String>)> = {
         use rayon::prelude::*;
-        kinds_for(o)
-            .into_par_iter()
-            .map(|kind| {
-                let (pose, dims) = holder_frame(kind, shape, toward);
+        jobs.into_par_iter()
+            .map(|(area, kind)| {
+                let plan = match area.plan(kind, toward) {
+                    Ok(p) => p,
+                    Err(why) => return (kind, area, Err(why)),
+                };
+                let shape = &area.shape;
+                let (pose, dims) = holder_frame(kind, shape, &plan.aim);
                 let spec = table::spec(kind);
                 let fit: Vec<f64> = spec
                     .fit
@@ -253,19 +258,29 @@ fn mechanical_options(
                     .collect();
                 let lever = lever_arm_mm(kind, &pose, &scene.held.center_of_mass, &scene.gravity);
                 let load = Load { mass_kg: scene.held.mass_kg, safety_factor: job.file.safety_factor, lever_mm: lever };
-                (kind, optimize::optimise(kind, &fit, &load, job.file.output.seed).map(|d| (d, pose)))
+                let r = optimize::optimise_capped(kind, &fit, &load, job.file.output.seed, &plan.caps)
+                    .map(|d| {
+                        // Slide a holder shorter than its area towards the other side (along the
+                        // axis only: the lever arm does not change).
+                        let pose = holder_frame(kind, shape, &area.settle(&d, toward)).0;
+                        (d, pose)
+                    })
+                    .map_err(|e: OptimizeError| e.to_string());
+                (kind, area, r)
             })
             .collect()
     };
-    for (kind, r) in results {
+    let several = o.areas.len() > 1;
+    for (kind, area, r) in results {
+        let on = if several { format!(" on area {}", area.id) } else { String::new() };
         match r {
             Ok((design, pose)) => {
                 for w in &design.warnings {
-                    warnings.push(format!("object '{}': {w}", o.name));
+                    warnings.push(format!("object '{}'{on}: {w}", o.name));
                 }
-                out.push(SideOption::Mechanical { design, pose });
+                out.push(SideOption::Mechanical { design, pose, area: area.id.clone() });
             }
-            Err(e) => reasons.push(format!("{}: {e}", kind.name())),
+            Err(e) => reasons.push(format!("{}{on}: {e}", kind.name())),
         }
     }
     if out.is_empty() {
@@ -613,6 +628,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
 
     progress.stage("placing objects");
     let scene = scene::build_scene(job)?;
+    warnings.extend(scene.warnings.iter().cloned());
     lap("scene", &mut timings);
 
     // Each side's anchor faces the other side's reference point.
@@ -670,7 +686,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         let mut anchors: [Option<(Point3<f64>, Vector3<f64>)>; 2] = [None, None];
         let anchor_of = |o: &SideOption| -> Result<Option<(Point3<f64>, Vector3<f64>)>, PipelineError> {
             match o {
-                SideOption::Mechanical { design, pose } => Ok(Some(
+                SideOption::Mechanical { design, pose, .. } => Ok(Some(
                     anchor_world(&lib, design, pose).map_err(|detail| PipelineError::Render { path: lib.join("holders"), detail })?,
                 )),
                 _ => Ok(None),
@@ -684,7 +700,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         // sit side by side, so each keeps its strap slot / clamp free.
         if let (Some((pa, da)), Some((pb, db))) = (anchors[0], anchors[1]) {
             if (pb - pa).dot(&da) < MIN_ROD_GAP_MM || (pa - pb).dot(&db) < MIN_ROD_GAP_MM {
-                if let (SideOption::Mechanical { design: d0, .. }, SideOption::Mechanical { design: d1, pose: p1 }) = (&owned[0], &owned[1]) {
+                if let (SideOption::Mechanical { design: d0, .. }, SideOption::Mechanical { design: d1, pose: p1, area: a1 }) = (&owned[0], &owned[1]) {
                     let axis = p1.fixed_view::<3, 1>(0, 2).into_owned();
                     if axis.norm() > 0.5 {
                         let axis = axis.normalize();
@@ -693,16 +709,32 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
                         // Put the base holder above the held one (against gravity), or along +axis.
                         let up = -scene.gravity.dot(&axis);
                         let sign = if up < -1e-9 { -1.0 } else { 1.0 };
-                        let moved = Matrix4::new_translation(&(axis * (sign * shift))) * p1;
-                        let note = format!(
-                            "{id}: the holders on '{}' and '{}' would overlap; the {} on '{}' was moved {:.1} mm along its axis",
-                            objects[0].name,
-                            objects[1].name,
-                            d1.kind.name(),
-                            objects[1].name,
-                            shift
-                        );
-                        owned[1] = SideOption::Mechanical { design: d1.clone(), pose: moved };
+                        // A detected area is finite: the moved holder must stay on it (else the
+                        // other way, else it stays and the report says so).
+                        let area = objects[1].areas.iter().find(|a| a.id == *a1);
+                        let on_area = |m: &Matrix4<f64>| area.is_none_or(|a| a.holds_at(d1, &Point3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)])));
+                        let options = [sign, -sign].map(|sg| Matrix4::new_translation(&(axis * (sg * shift))) * p1);
+                        let moved = options.iter().find(|m| on_area(m)).copied();
+                        let note = match moved {
+                            Some(_) => format!(
+                                "{id}: the holders on '{}' and '{}' would overlap; the {} on '{}' was moved {:.1} mm along its axis",
+                                objects[0].name,
+                                objects[1].name,
+                                d1.kind.name(),
+                                objects[1].name,
+                                shift
+                            ),
+                            None => format!(
+                                "{id}: the holders on '{}' and '{}' may overlap: moving the {} on '{}' {:.1} mm along its axis would take it off area {a1}",
+                                objects[0].name,
+                                objects[1].name,
+                                d1.kind.name(),
+                                objects[1].name,
+                                shift
+                            ),
+                        };
+                        let moved = moved.unwrap_or(*p1);
+                        owned[1] = SideOption::Mechanical { design: d1.clone(), pose: moved, area: a1.clone() };
                         anchors[1] = anchor_of(&owned[1])?;
                         warnings.push(note);
                     }
@@ -806,9 +838,9 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
         for i in 0..2 {
             let who = ["held", "base"][i];
             match sides[i] {
-                SideOption::Mechanical { design, pose } => {
+                SideOption::Mechanical { design, pose, area } => {
                     asides.push(AssemblySide::Mechanical { design: design.clone(), pose: *pose, object: objects[i].name.clone() });
-                    holder_entries.push(mechanical_entry(&objects[i].name, design));
+                    holder_entries.push(mechanical_entry(&objects[i].name, design, area));
                 }
                 SideOption::Shell { shell, solid, removal, extra_parts } => {
                     // Further parts of a split shell: printed separately and snapped on.
@@ -1069,12 +1101,13 @@ pub fn write_library(dir: &Path) -> Result<(), PipelineError> {
     Ok(())
 }
 
-fn mechanical_entry(object: &str, d: &HolderDesign) -> serde_json::Value {
+fn mechanical_entry(object: &str, d: &HolderDesign, area: &str) -> serde_json::Value {
     let params: serde_json::Map<String, serde_json::Value> = d.params.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
     let fit: serde_json::Map<String, serde_json::Value> = d.fit.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
     json!({
         "object": object,
         "type": d.kind.name(),
+        "area": area,
         "fit": fit,
         "params": params,
         "volume_mm3": d.volume_mm3,
@@ -1105,5 +1138,6 @@ fn object_entry(o: &PlacedObject) -> ObjectEntry {
             let b = m.bbox();
             [b.min.coords.into(), b.max.coords.into()]
         }),
+        detected_shapes: o.detection.as_ref().map(|d| crate::detect::describe::entries(d, &o.allowed_kinds())).unwrap_or_default(),
     }
 }

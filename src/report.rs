@@ -81,6 +81,9 @@ pub struct ObjectEntry {
     pub center_of_mass: [f64; 3],
     /// Mesh bounding box in world mm: [min, max].
     pub bbox_mm: Option<[[f64; 3]; 2]>,
+    /// Standard shapes found on the mesh (when detection ran), largest first; candidates'
+    /// mechanical holders name the one they grip in `area`.
+    pub detected_shapes: Vec<crate::detect::describe::ShapeEntry>,
 }
 
 /// One candidate design.

@@ -3,10 +3,20 @@
 //! [`build_scene`] turns a validated [`Job`] into two [`PlacedObject`]s: meshes loaded, checked,
 //! scaled to mm and posed (rotate XYZ like OpenSCAD, then translate); shapes normalised into
 //! orthonormal frames; the centre of mass resolved. It refuses objects that intersect.
+//!
+//! An object's *attachment areas* are where a mechanical holder may grip it: its labelled shape,
+//! or the standard shapes found on its mesh ([`crate::detect`]) when the job says
+//! `shape = "detect"`, or says nothing (`holder = "auto"`, a mesh, no shape, not printed). When
+//! detection finds nothing a holder fits, an explicit `"detect"` is an error naming what came
+//! closest; the implicit case falls back to a free-form shell with a warning.
 
-use crate::job::{Job, ObjectSection, Role, ShapeSpec};
+use crate::detect::area::AttachmentArea;
+use crate::detect::{self, DetectOptions, Detection};
+use crate::holders::HolderKind;
+use crate::job::{DetectSpec, Job, ObjectSection, Role, ShapeRequest, ShapeSpec};
 use crate::mesh::{check, io, Mesh};
 use nalgebra::{Matrix4, Point3, Rotation3, Vector3};
+pub use crate::shape::{perpendicular_pair, Shape};
 use std::path::PathBuf;
 
 /// Why a scene could not be built.
@@ -30,6 +40,16 @@ pub enum SceneError {
         /// What is wrong.
         problem: String,
     },
+    /// `shape = "detect"` found nothing a holder fits (or could not run).
+    #[error("object '{object}': {path}: shape = \"detect\": {detail}")]
+    Detect {
+        /// Object name.
+        object: String,
+        /// Mesh file.
+        path: PathBuf,
+        /// What was found, what came closest and what to change.
+        detail: String,
+    },
     /// The two objects overlap.
     #[error("{job}: objects '{a}' and '{b}' intersect (by about {depth_mm:.1} mm); move them apart with translate")]
     Intersecting {
@@ -44,187 +64,6 @@ pub enum SceneError {
     },
 }
 
-/// A labelled attachment shape in world mm with an orthonormal frame.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Shape {
-    /// Round pipe: axis through `point` along unit `axis`.
-    Cylinder {
-        /// Point on the axis.
-        point: Point3<f64>,
-        /// Unit axis.
-        axis: Vector3<f64>,
-        /// Diameter (mm).
-        diameter: f64,
-    },
-    /// Rectangular bar.
-    RectPrism {
-        /// Centre of the cross-section.
-        point: Point3<f64>,
-        /// Unit axis.
-        axis: Vector3<f64>,
-        /// Unit width direction (orthogonal to axis).
-        width_dir: Vector3<f64>,
-        /// Size along `width_dir` (mm).
-        width: f64,
-        /// Size along `axis x width_dir` (mm).
-        height: f64,
-    },
-    /// Board edge.
-    BoxEdge {
-        /// Point on the edge, mid-thickness.
-        point: Point3<f64>,
-        /// Unit edge direction.
-        edge: Vector3<f64>,
-        /// Unit direction out of the board (orthogonal to edge).
-        outward: Vector3<f64>,
-        /// Unit board normal (edge x outward, sign kept as given).
-        up: Vector3<f64>,
-        /// Thickness (mm).
-        thickness: f64,
-    },
-    /// Flat surface.
-    Plane {
-        /// Point on it.
-        point: Point3<f64>,
-        /// Unit outward normal.
-        normal: Vector3<f64>,
-    },
-}
-
-impl Shape {
-    /// The job-file type name.
-    pub fn type_name(&self) -> &'static str {
-        match self {
-            Shape::Cylinder { .. } => "cylinder",
-            Shape::RectPrism { .. } => "rect_prism",
-            Shape::BoxEdge { .. } => "box_edge",
-            Shape::Plane { .. } => "plane",
-        }
-    }
-
-    /// The reference point of the shape.
-    pub fn point(&self) -> Point3<f64> {
-        match self {
-            Shape::Cylinder { point, .. }
-            | Shape::RectPrism { point, .. }
-            | Shape::BoxEdge { point, .. }
-            | Shape::Plane { point, .. } => *point,
-        }
-    }
-
-    /// Signed distance from `p` to the shape's solid (negative inside). Cylinders and prisms are
-    /// infinitely long, an edge is a half-infinite slab, a plane bounds a half-space behind it.
-    pub fn signed_distance(&self, p: &Point3<f64>) -> f64 {
-        match self {
-            Shape::Cylinder { point, axis, diameter } => {
-                let d = p - point;
-                (d - axis * d.dot(axis)).norm() - diameter / 2.0
-            }
-            Shape::RectPrism { point, axis, width_dir, width, height } => {
-                let d = p - point;
-                let hdir = axis.cross(width_dir);
-                box2_sd(d.dot(width_dir), d.dot(&hdir), width / 2.0, height / 2.0)
-            }
-            Shape::BoxEdge { point, outward, up, thickness, .. } => {
-                let d = p - point;
-                // Slab |up.d| <= t/2, extending towards -outward.
-                let across = d.dot(up).abs() - thickness / 2.0;
-                let along = d.dot(outward);
-                if along <= 0.0 {
-                    across
-                } else if across <= 0.0 {
-                    along
-                } else {
-                    (along * along + across * across).sqrt()
-                }
-            }
-            Shape::Plane { point, normal } => (p - point).dot(normal),
-        }
-    }
-
-    /// A finite mesh standing for the shape (for previews, intersection tests and fused
-    /// objects): `extent_mm` long along an axis, or square for a plane/edge.
-    pub fn proxy_mesh(&self, extent_mm: f64, fragments: u32) -> Mesh {
-        let n = fragments.max(8) as usize;
-        match self {
-            Shape::Cylinder { point, axis, diameter } => {
-                let (u, v) = perpendicular_pair(axis);
-                prism_mesh(point, axis, extent_mm, &(0..n)
-                    .map(|i| {
-                        let a = std::f64::consts::TAU * i as f64 / n as f64;
-                        u * (diameter / 2.0 * a.cos()) + v * (diameter / 2.0 * a.sin())
-                    })
-                    .collect::<Vec<_>>())
-            }
-            Shape::RectPrism { point, axis, width_dir, width, height } => {
-                let h = axis.cross(width_dir);
-                let (a, b) = (width_dir * (width / 2.0), h * (height / 2.0));
-                prism_mesh(point, axis, extent_mm, &[-a - b, a - b, a + b, -a + b])
-            }
-            Shape::BoxEdge { point, edge, outward, up, thickness } => {
-                let centre = point - outward * (extent_mm / 2.0);
-                let (a, b) = (outward * (extent_mm / 2.0), up * (thickness / 2.0));
-                let mut m = prism_mesh(&centre, edge, extent_mm, &[-a - b, a - b, a + b, -a + b]);
-                if edge.dot(&outward.cross(up)) < 0.0 {
-                    m.flip();
-                }
-                m
-            }
-            Shape::Plane { point, normal } => {
-                let (u, v) = perpendicular_pair(normal);
-                let t = (extent_mm * 0.02).max(1.0);
-                let centre = point - normal * (t / 2.0);
-                let (a, b) = (u * (extent_mm / 2.0), v * (extent_mm / 2.0));
-                prism_mesh(&centre, normal, t, &[-a - b, a - b, a + b, -a + b])
-            }
-        }
-    }
-}
-
-fn box2_sd(x: f64, y: f64, hx: f64, hy: f64) -> f64 {
-    let (dx, dy) = (x.abs() - hx, y.abs() - hy);
-    let outside = (dx.max(0.0).powi(2) + dy.max(0.0).powi(2)).sqrt();
-    outside + dx.max(dy).min(0.0)
-}
-
-/// Two unit vectors completing `axis` to a right-handed orthonormal frame (u, v, axis).
-pub fn perpendicular_pair(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let a = axis.normalize();
-    let helper = if a.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
-    let u = (helper - a * helper.dot(&a)).normalize();
-    let v = a.cross(&u);
-    (u, v)
-}
-
-/// A closed prism: the CCW (seen from +axis) outline `ring` swept along `axis` by `length`,
-/// centred on `centre`.
-fn prism_mesh(centre: &Point3<f64>, axis: &Vector3<f64>, length: f64, ring: &[Vector3<f64>]) -> Mesh {
-    let n = ring.len() as u32;
-    let a = axis.normalize() * (length / 2.0);
-    let mut m = Mesh::default();
-    for r in ring {
-        m.vertices.push(centre + r - a);
-    }
-    for r in ring {
-        m.vertices.push(centre + r + a);
-    }
-    let (bot_c, top_c) = (2 * n, 2 * n + 1);
-    m.vertices.push(centre - a);
-    m.vertices.push(centre + a);
-    for i in 0..n {
-        let j = (i + 1) % n;
-        m.triangles.push([i, j, n + j]);
-        m.triangles.push([i, n + j, n + i]);
-        m.triangles.push([bot_c, j, i]);
-        m.triangles.push([top_c, n + i, n + j]);
-    }
-    // Orientation depends on the ring's handedness about the axis: make the volume positive.
-    if m.volume() < 0.0 {
-        m.flip();
-    }
-    m
-}
-
 /// One object in the world frame, mm.
 #[derive(Clone, Debug)]
 pub struct PlacedObject {
@@ -236,8 +75,13 @@ pub struct PlacedObject {
     pub mesh: Option<Mesh>,
     /// Mesh file, if any.
     pub mesh_path: Option<PathBuf>,
-    /// The labelled shape in mm, if any.
+    /// The labelled shape in mm, if any (detected shapes are in `areas` only).
     pub shape: Option<Shape>,
+    /// Where a mechanical holder may grip: the labelled shape, or the detected shapes a holder
+    /// fits (largest first); empty for free-form and printed objects.
+    pub areas: Vec<AttachmentArea>,
+    /// What detection found on the mesh, when it ran.
+    pub detection: Option<Detection>,
     /// Mass in kg (held only).
     pub mass_kg: f64,
     /// World centre of mass (mm).
@@ -271,9 +115,18 @@ impl PlacedObject {
         }
     }
 
-    /// True when the object gets a free-form shell (no shape, or `holder = "free_form"`).
+    /// True when the object gets a free-form shell (`holder = "free_form"`, or `"auto"` with no
+    /// attachment area).
     pub fn is_free_form(&self) -> bool {
-        !self.section.printed && (self.section.holder == "free_form" || (self.shape.is_none() && self.section.holder == "auto"))
+        !self.section.printed && (self.section.holder == "free_form" || (self.areas.is_empty() && self.section.holder == "auto"))
+    }
+
+    /// The holder kinds this object may use: the one its job names, else all.
+    pub fn allowed_kinds(&self) -> Vec<HolderKind> {
+        match HolderKind::from_name(&self.section.holder) {
+            Some(k) => vec![k],
+            None => HolderKind::ALL.to_vec(),
+        }
     }
 }
 
@@ -286,6 +139,8 @@ pub struct Scene {
     pub base: PlacedObject,
     /// Unit gravity direction.
     pub gravity: Vector3<f64>,
+    /// Notes for the report (a detection that fell back to a free-form shell, ...).
+    pub warnings: Vec<String>,
 }
 
 /// OpenSCAD's `rotate([x, y, z])`: Rz * Ry * Rx, angles in degrees.
@@ -325,7 +180,51 @@ fn shape_to_world(spec: &ShapeSpec, s: f64) -> Shape {
     }
 }
 
-fn place(job: &Job, o: &ObjectSection) -> Result<PlacedObject, SceneError> {
+/// What detection to run for `o`: `(options, explicit)`; `None` when the object has a labelled
+/// shape, is printed or free-form, or has no mesh.
+fn detection_request(o: &ObjectSection) -> Option<(DetectSpec, bool)> {
+    match &o.shape {
+        Some(ShapeRequest::Detect(d)) => Some((d.clone(), true)),
+        None if o.mesh.is_some() && !o.printed && o.holder == "auto" => Some((DetectSpec::default(), false)),
+        _ => None,
+    }
+}
+
+/// Runs detection on the posed mesh and keeps the shapes a holder fits: `(areas, detection)`,
+/// or the reason nothing usable was found.
+fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64) -> (Vec<AttachmentArea>, Option<Detection>, Option<String>) {
+    let opts = DetectOptions { tolerance_mm: spec.tolerance_mm, angle_deg: spec.angle_deg.unwrap_or(detect::DEFAULT_ANGLE_DEG), seed };
+    let det = match detect::detect_shapes(mesh, &opts) {
+        Ok(d) => d,
+        Err(e) => return (Vec::new(), None, Some(e.to_string())),
+    };
+    let mut areas = Vec::new();
+    let mut reasons = Vec::new();
+    for d in &det.shapes {
+        match AttachmentArea::detected(d) {
+            Some(a) => {
+                let (ok, why) = a.fitting(kinds);
+                if ok.is_empty() {
+                    reasons.extend(why);
+                } else {
+                    areas.push(a);
+                }
+            }
+            None => reasons.push(format!("the object's own surface is in the way of a holder all along {}", d.id)),
+        }
+    }
+    let why = if !areas.is_empty() {
+        None
+    } else if det.shapes.is_empty() {
+        Some(det.nothing_found())
+    } else {
+        let found: Vec<String> = det.shapes.iter().map(crate::detect::describe::label).collect();
+        Some(format!("found {} ({}), but no holder fits any: {}", found.len(), found.join(", "), reasons.join("; ")))
+    };
+    (areas, Some(det), why)
+}
+
+fn place(job: &Job, o: &ObjectSection, warnings: &mut Vec<String>) -> Result<PlacedObject, SceneError> {
     let s = job.file.units.to_mm();
     let pose = Matrix4::new_translation(&v3(o.translate, s)) * euler_xyz_deg(o.rotate_deg);
     let mesh = match &o.mesh {
@@ -338,12 +237,34 @@ fn place(job: &Job, o: &ObjectSection) -> Result<PlacedObject, SceneError> {
                     return Err(SceneError::BadTopology { object: o.name.clone(), path: path.clone(), problem });
                 }
             }
-            let ms = o.mesh_units.unwrap_or(job.file.units).to_mm();
+            let ms = o.mesh_units.unwrap_or(job.file.units).to_mm() * o.mesh_scale.unwrap_or(1.0);
             let m = raw.transformed(&(pose * Matrix4::new_scaling(ms)));
             Some(m)
         }
     };
-    let shape = o.shape.as_ref().map(|sp| shape_to_world(sp, s));
+    let shape = o.labelled_shape().map(|sp| shape_to_world(sp, s));
+    let mut areas: Vec<AttachmentArea> = shape.iter().cloned().map(AttachmentArea::labelled).collect();
+    let mut detection = None;
+    if let (Some((spec, explicit)), Some(m)) = (detection_request(o), &mesh) {
+        let kinds = match HolderKind::from_name(&o.holder) {
+            Some(k) => vec![k],
+            None => HolderKind::ALL.to_vec(),
+        };
+        let (found, det, why) = detect_areas(m, &spec, &kinds, job.file.output.seed);
+        detection = det;
+        areas = found;
+        if let Some(why) = why {
+            let path = o.mesh.clone().unwrap_or_default();
+            if explicit {
+                return Err(SceneError::Detect { object: o.name.clone(), path, detail: why });
+            }
+            warnings.push(format!(
+                "object '{}': {}: no standard shape for a mechanical holder ({why}); it gets a free-form shell (write holder = \"free_form\" to skip detection, or shape = {{ ... }} to label the area)",
+                o.name,
+                path.display()
+            ));
+        }
+    }
     let center_of_mass = match (o.center_of_mass, &mesh, &shape) {
         (Some(c), _, _) => Point3::from(v3(c, s)),
         (None, Some(m), _) => m.volume_centroid(),
@@ -356,6 +277,8 @@ fn place(job: &Job, o: &ObjectSection) -> Result<PlacedObject, SceneError> {
         mesh,
         mesh_path: o.mesh.clone(),
         shape,
+        areas,
+        detection,
         mass_kg: o.mass_kg.unwrap_or(0.0),
         center_of_mass,
         section: o.clone(),
@@ -365,10 +288,11 @@ fn place(job: &Job, o: &ObjectSection) -> Result<PlacedObject, SceneError> {
 
 /// Loads and places both objects and checks that they do not intersect.
 pub fn build_scene(job: &Job) -> Result<Scene, SceneError> {
-    let held = place(job, job.held())?;
-    let base = place(job, job.base())?;
+    let mut warnings = Vec::new();
+    let held = place(job, job.held(), &mut warnings)?;
+    let base = place(job, job.base(), &mut warnings)?;
     let g = v3(job.file.gravity, 1.0).normalize();
-    let scene = Scene { held, base, gravity: g };
+    let scene = Scene { held, base, gravity: g, warnings };
     if let Some(depth) = penetration_depth(&scene.held, &scene.base) {
         return Err(SceneError::Intersecting {
             job: job.display_name(),

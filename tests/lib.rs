@@ -3,6 +3,7 @@
 mod common;
 
 mod bad_input;
+mod detect;
 mod embedded_render;
 mod freeform;
 mod holder_library;

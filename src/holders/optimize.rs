@@ -167,6 +167,13 @@ pub fn grip(kind: HolderKind, args: &[f64]) -> Result<(f64, f64, bool), Optimize
 
 /// Designs holder `kind` for target dimensions `fit` (mm, in the table's fit order) and `load`.
 pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result<HolderDesign, OptimizeError> {
+    optimise_capped(kind, fit, load, seed, &[])
+}
+
+/// [`optimise`] with some design parameters' upper bounds lowered to `caps` (name, value; a
+/// value below the parameter's minimum is raised to it): a holder on a short attachment area
+/// is never designed longer than the area.
+pub fn optimise_capped(kind: HolderKind, fit: &[f64], load: &Load, seed: u64, caps: &[(&str, f64)]) -> Result<HolderDesign, OptimizeError> {
     let spec: &HolderSpec = table::spec(kind);
     for (f, v) in spec.fit.iter().zip(fit) {
         if !(*v >= f.min && *v <= f.max) {
@@ -176,7 +183,11 @@ pub fn optimise(kind: HolderKind, fit: &[f64], load: &Load, seed: u64) -> Result
     let ip = interpolants(kind)?;
     let d = spec.params.len();
     let lo: Vec<f64> = spec.params.iter().map(|p| p.min).collect();
-    let hi: Vec<f64> = spec.params.iter().map(|p| p.max).collect();
+    let hi: Vec<f64> = spec
+        .params
+        .iter()
+        .map(|p| caps.iter().find(|c| c.0 == p.name).map_or(p.max, |c| c.1.clamp(p.min, p.max)))
+        .collect();
     let to_x = |u: &[f64]| -> Vec<f64> { (0..d).map(|k| lo[k] + u[k].clamp(0.0, 1.0) * (hi[k] - lo[k])).collect() };
     let args = |x: &[f64]| -> Vec<f64> { fit.iter().copied().chain(x.iter().copied()).collect() };
     let f_req = load.required_force_n();

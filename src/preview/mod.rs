@@ -7,6 +7,7 @@
 //! picks a design from.
 
 pub mod camera;
+pub mod detected;
 pub mod font;
 pub mod html;
 pub mod image;

@@ -1,0 +1,207 @@
+//! Detected shapes in words, TOML and JSON: job-file `shape = {...}` lines a user can paste,
+//! and the `detected_shapes` entries of `report.json` and `autoconnect detect --json`.
+//!
+//! All lengths mm, world frame (for `autoconnect detect`: the mesh's own frame after its units).
+
+use super::area::AttachmentArea;
+use super::primitive::Primitive;
+use super::{DetectedShape, Detection, Extent};
+use crate::holders::HolderKind;
+use crate::job::ShapeSpec;
+use crate::shape::Shape;
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// `x` rounded to `digits` decimals, without a negative zero.
+fn round(x: f64, digits: i32) -> f64 {
+    let f = 10f64.powi(digits);
+    let r = (x * f).round() / f;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+fn pos(p: &nalgebra::Point3<f64>) -> [f64; 3] {
+    [round(p.x, 3), round(p.y, 3), round(p.z, 3)]
+}
+
+fn dir(v: &Vector3<f64>) -> [f64; 3] {
+    [round(v.x, 5), round(v.y, 5), round(v.z, 5)]
+}
+
+/// An axis with its largest component positive (a cylinder's or bar's axis has no sign).
+fn canonical_axis(v: &Vector3<f64>) -> Vector3<f64> {
+    let k = v.iamax();
+    if v[k] < 0.0 {
+        -v
+    } else {
+        *v
+    }
+}
+
+/// The shape as a job-file shape (mm), rounded to 0.001 mm and 1e-5 in directions.
+pub fn spec_of(shape: &Shape) -> ShapeSpec {
+    match shape {
+        Shape::Cylinder { point, axis, diameter } => {
+            ShapeSpec::Cylinder { point: pos(point), axis: dir(&canonical_axis(axis)), diameter: round(*diameter, 3) }
+        }
+        Shape::RectPrism { point, axis, width_dir, width, height } => ShapeSpec::RectPrism {
+            point: pos(point),
+            axis: dir(&canonical_axis(axis)),
+            width_dir: dir(&canonical_axis(width_dir)),
+            width: round(*width, 3),
+            height: round(*height, 3),
+        },
+        Shape::BoxEdge { point, edge, outward, up, thickness } => {
+            ShapeSpec::BoxEdge { point: pos(point), edge: dir(edge), outward: dir(outward), up: dir(up), thickness: round(*thickness, 3) }
+        }
+        Shape::Plane { point, normal } => ShapeSpec::Plane { point: pos(point), normal: dir(normal) },
+    }
+}
+
+fn list(v: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", v[0], v[1], v[2])
+}
+
+/// The `shape = { ... }` line of a job file for `shape`.
+pub fn toml_line(shape: &Shape) -> String {
+    match spec_of(shape) {
+        ShapeSpec::Cylinder { point, axis, diameter } => {
+            format!("shape = {{ type = \"cylinder\", point = {}, axis = {}, diameter = {diameter} }}", list(&point), list(&axis))
+        }
+        ShapeSpec::RectPrism { point, axis, width_dir, width, height } => format!(
+            "shape = {{ type = \"rect_prism\", point = {}, axis = {}, width_dir = {}, width = {width}, height = {height} }}",
+            list(&point),
+            list(&axis),
+            list(&width_dir)
+        ),
+        ShapeSpec::BoxEdge { point, edge, outward, up, thickness } => format!(
+            "shape = {{ type = \"box_edge\", point = {}, edge = {}, outward = {}, up = {}, thickness = {thickness} }}",
+            list(&point),
+            list(&edge),
+            list(&outward),
+            list(&up)
+        ),
+        ShapeSpec::Plane { point, normal } => format!("shape = {{ type = \"plane\", point = {}, normal = {} }}", list(&point), list(&normal)),
+    }
+}
+
+/// A one-line summary of a primitive, e.g. `cylinder D49.80 mm, axis [0.000, 0.000, 1.000]`.
+pub fn primitive_text(p: &Primitive) -> String {
+    match p {
+        Primitive::Plane { normal, .. } => format!("plane with normal [{:.3}, {:.3}, {:.3}]", normal.x, normal.y, normal.z),
+        Primitive::Cylinder { axis, radius, .. } => {
+            let a = canonical_axis(axis);
+            format!("cylinder D{:.2} mm, axis [{:.3}, {:.3}, {:.3}]", 2.0 * radius, a.x, a.y, a.z)
+        }
+    }
+}
+
+/// A short label for pictures and text, e.g. `d1 cylinder D22.0 L88`.
+pub fn label(d: &DetectedShape) -> String {
+    let size = match (&d.shape, &d.extent) {
+        (Shape::Cylinder { diameter, .. }, Extent::Axial { length_mm, .. }) => format!("D{diameter:.1} L{length_mm:.0}"),
+        (Shape::RectPrism { width, height, .. }, Extent::Axial { length_mm, .. }) => format!("{width:.0}x{height:.0} L{length_mm:.0}"),
+        (Shape::BoxEdge { thickness, .. }, Extent::Axial { length_mm, .. }) => format!("t{thickness:.1} L{length_mm:.0}"),
+        (_, Extent::Planar { size_mm, .. }) => format!("{:.0}x{:.0}", size_mm[0], size_mm[1]),
+        _ => String::new(),
+    };
+    format!("{} {} {size}", d.id, d.shape.type_name())
+}
+
+/// One entry of `detected_shapes` (report.json) and of `autoconnect detect --json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShapeEntry {
+    /// `d1`, `d2`, ...
+    pub id: String,
+    /// `cylinder`, `rect_prism`, `box_edge` or `plane`.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// The shape as a job file writes it (mm, world frame).
+    pub shape: ShapeSpec,
+    /// The same as a job-file line.
+    pub toml: String,
+    /// Surface area that fits (mm^2).
+    pub area_mm2: f64,
+    /// RMS distance of its surface points to the shape (mm).
+    pub residual_rms_mm: f64,
+    /// Largest such distance (mm).
+    pub residual_max_mm: f64,
+    /// Fraction of the surface in the shape's region that fits it.
+    pub fit_fraction: f64,
+    /// Length where it is that shape (axis and edge shapes), centred on `point` (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub length_mm: Option<f64>,
+    /// The stretch a holder can reach, as offsets from `point` along the axis or edge (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub usable_mm: Option<[f64; 2]>,
+    /// Arc a cylinder covers (degrees).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arc_deg: Option<f64>,
+    /// How far a board reaches back from its edge (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth_mm: Option<f64>,
+    /// A plane's footprint (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub size_mm: Option<[f64; 2]>,
+    /// A plane's largest free disc, centred on `point` (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub usable_diameter_mm: Option<f64>,
+    /// Ids of the planes a prism or edge is made of.
+    pub faces: Vec<String>,
+    /// Holder types that fit this area.
+    pub holders: Vec<&'static str>,
+    /// Why the other holder types of its shape do not fit.
+    pub too_small: Vec<String>,
+}
+
+/// The report entry of a detected shape; `kinds` are the holder types the object may use.
+pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
+    let (holders, too_small) = match AttachmentArea::detected(d) {
+        Some(a) => {
+            let (ok, why) = a.fitting(kinds);
+            (ok.into_iter().map(|k| k.name()).collect(), why)
+        }
+        None => (Vec::new(), vec![format!("the object's own surface stands in the way of a holder all along {}", d.id)]),
+    };
+    let (mut length_mm, mut usable_mm, mut arc_deg, mut depth_mm, mut size_mm, mut usable_diameter_mm) = (None, None, None, None, None, None);
+    match &d.extent {
+        Extent::Axial { length_mm: l, usable_mm: u, arc_deg: a, depth_mm: dp } => {
+            length_mm = Some(round(*l, 3));
+            // Rounded inwards: a holder sized to the printed numbers fits.
+            usable_mm = u.map(|[x, y]| [(x * 1e3).ceil() / 1e3, (y * 1e3).floor() / 1e3]);
+            arc_deg = a.map(|x| round(x, 1));
+            depth_mm = dp.map(|x| round(x, 3));
+        }
+        Extent::Planar { size_mm: s, usable_diameter_mm: u } => {
+            size_mm = Some([round(s[0], 3), round(s[1], 3)]);
+            usable_diameter_mm = Some((u * 1e3).floor() / 1e3);
+        }
+    }
+    ShapeEntry {
+        id: d.id.clone(),
+        kind: d.shape.type_name(),
+        shape: spec_of(&d.shape),
+        toml: toml_line(&d.shape),
+        area_mm2: round(d.area_mm2, 1),
+        residual_rms_mm: round(d.residual_rms_mm, 4),
+        residual_max_mm: round(d.residual_max_mm, 4),
+        fit_fraction: round(d.fit_fraction, 4),
+        length_mm,
+        usable_mm,
+        arc_deg,
+        depth_mm,
+        size_mm,
+        usable_diameter_mm,
+        faces: d.faces.clone(),
+        holders,
+        too_small,
+    }
+}
+
+/// Every detected shape's entry.
+pub fn entries(det: &Detection, kinds: &[HolderKind]) -> Vec<ShapeEntry> {
+    det.shapes.iter().map(|d| entry(d, kinds)).collect()
+}
