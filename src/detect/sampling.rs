@@ -79,7 +79,8 @@ mod tests {
         let s = Surface::new(&m).unwrap();
         let mut out = Vec::new();
         element_samples(&s, 0, 1.0, &mut out);
-        assert_eq!(out.len(), 100);
+        // The longest edge (the hypotenuse, sqrt(116) = 10.8 mm) is cut into 11: 11^2 pieces.
+        assert_eq!(out.len(), 121);
         assert!((out.iter().map(|p| p.1).sum::<f64>() - 20.0).abs() < 1e-9);
         assert!(out.iter().all(|(p, _)| p.x >= 0.0 && p.y >= 0.0 && p.x / 10.0 + p.y / 4.0 <= 1.0));
     }
