@@ -2,21 +2,27 @@
 //!
 //! [`build_scene`] turns a validated [`Job`] into two [`PlacedObject`]s: meshes loaded, checked,
 //! scaled to mm and posed (rotate XYZ like OpenSCAD, then translate); shapes normalised into
-//! orthonormal frames; the centre of mass resolved. It refuses objects that intersect.
+//! orthonormal frames; the centre of mass resolved; every option converted to mm and typed
+//! ([`Settings`], [`HolderChoice`], [`ShellSettings`]). It refuses objects that intersect.
 //!
-//! An object's *attachment areas* are where a mechanical holder may grip it: its labelled shape,
-//! or the standard shapes found on its mesh ([`crate::detect`]) when the job says
-//! `shape = "detect"`, or says nothing (`holder = "auto"`, a mesh, no shape, not printed). When
-//! detection finds nothing a holder fits, an explicit `"detect"` is an error naming what came
-//! closest; the implicit case falls back to a free-form shell with a warning.
+//! An object's *attachment areas* ([`PlacedObject::areas`]) are where a mechanical holder may
+//! grip it: its labelled shape, or the standard shapes found on its mesh ([`crate::detect`])
+//! when the job says `shape = "detect"`, or says nothing (`holder = "auto"`, a mesh, no shape,
+//! not printed). When detection finds nothing a holder fits, an explicit `"detect"` is an error
+//! naming what came closest; the implicit case falls back to a free-form shell with a warning
+//! ([`Scene::warnings`]).
+//!
+//! The raw job stops here: every later stage takes the [`Scene`] (all mm, validated) as its
+//! one input.
 
+use crate::freeform::{split::SplitPlane, FreeFormOptions, HullMode, Uncoverable};
+use crate::holders::HolderKind;
 use crate::detect::area::AttachmentArea;
 use crate::detect::{self, DetectOptions, Detection};
-use crate::holders::HolderKind;
-use crate::job::{DetectSpec, Job, ObjectSection, Role, ShapeRequest, ShapeSpec};
+use crate::job::{ConvexHullSetting, DetectSpec, Job, ObjectSection, Role, ShapeRequest, ShapeSpec, UncoverableSpec};
+use crate::geom::perpendicular_pair;
 use crate::mesh::{check, io, Mesh};
 use nalgebra::{Matrix4, Point3, Rotation3, Vector3};
-pub use crate::shape::{perpendicular_pair, Shape};
 use std::path::PathBuf;
 
 /// Why a scene could not be built.
@@ -64,6 +70,178 @@ pub enum SceneError {
     },
 }
 
+/// A labelled attachment shape in world mm with an orthonormal frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// Round pipe: axis through `point` along unit `axis`.
+    Cylinder {
+        /// Point on the axis.
+        point: Point3<f64>,
+        /// Unit axis.
+        axis: Vector3<f64>,
+        /// Diameter (mm).
+        diameter: f64,
+    },
+    /// Rectangular bar.
+    RectPrism {
+        /// Centre of the cross-section.
+        point: Point3<f64>,
+        /// Unit axis.
+        axis: Vector3<f64>,
+        /// Unit width direction (orthogonal to axis).
+        width_dir: Vector3<f64>,
+        /// Size along `width_dir` (mm).
+        width: f64,
+        /// Size along `axis x width_dir` (mm).
+        height: f64,
+    },
+    /// Board edge.
+    BoxEdge {
+        /// Point on the edge, mid-thickness.
+        point: Point3<f64>,
+        /// Unit edge direction.
+        edge: Vector3<f64>,
+        /// Unit direction out of the board (orthogonal to edge).
+        outward: Vector3<f64>,
+        /// Unit board normal (edge x outward, sign kept as given).
+        up: Vector3<f64>,
+        /// Thickness (mm).
+        thickness: f64,
+    },
+    /// Flat surface.
+    Plane {
+        /// Point on it.
+        point: Point3<f64>,
+        /// Unit outward normal.
+        normal: Vector3<f64>,
+    },
+}
+
+impl Shape {
+    /// The job-file type name.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Shape::Cylinder { .. } => "cylinder",
+            Shape::RectPrism { .. } => "rect_prism",
+            Shape::BoxEdge { .. } => "box_edge",
+            Shape::Plane { .. } => "plane",
+        }
+    }
+
+    /// The reference point of the shape.
+    pub fn point(&self) -> Point3<f64> {
+        match self {
+            Shape::Cylinder { point, .. }
+            | Shape::RectPrism { point, .. }
+            | Shape::BoxEdge { point, .. }
+            | Shape::Plane { point, .. } => *point,
+        }
+    }
+
+    /// Signed distance from `p` to the shape's solid (negative inside). Cylinders and prisms are
+    /// infinitely long, an edge is a half-infinite slab, a plane bounds a half-space behind it.
+    pub fn signed_distance(&self, p: &Point3<f64>) -> f64 {
+        match self {
+            Shape::Cylinder { point, axis, diameter } => {
+                let d = p - point;
+                (d - axis * d.dot(axis)).norm() - diameter / 2.0
+            }
+            Shape::RectPrism { point, axis, width_dir, width, height } => {
+                let d = p - point;
+                let hdir = axis.cross(width_dir);
+                box2_sd(d.dot(width_dir), d.dot(&hdir), width / 2.0, height / 2.0)
+            }
+            Shape::BoxEdge { point, outward, up, thickness, .. } => {
+                let d = p - point;
+                // Slab |up.d| <= t/2, extending towards -outward.
+                let across = d.dot(up).abs() - thickness / 2.0;
+                let along = d.dot(outward);
+                if along <= 0.0 {
+                    across
+                } else if across <= 0.0 {
+                    along
+                } else {
+                    (along * along + across * across).sqrt()
+                }
+            }
+            Shape::Plane { point, normal } => (p - point).dot(normal),
+        }
+    }
+
+    /// A finite mesh standing for the shape (for previews, intersection tests and fused
+    /// objects): `extent_mm` long along an axis, or square for a plane/edge.
+    pub fn proxy_mesh(&self, extent_mm: f64, fragments: u32) -> Mesh {
+        let n = fragments.max(8) as usize;
+        match self {
+            Shape::Cylinder { point, axis, diameter } => {
+                let (u, v) = perpendicular_pair(axis);
+                prism_mesh(point, axis, extent_mm, &(0..n)
+                    .map(|i| {
+                        let a = std::f64::consts::TAU * i as f64 / n as f64;
+                        u * (diameter / 2.0 * a.cos()) + v * (diameter / 2.0 * a.sin())
+                    })
+                    .collect::<Vec<_>>())
+            }
+            Shape::RectPrism { point, axis, width_dir, width, height } => {
+                let h = axis.cross(width_dir);
+                let (a, b) = (width_dir * (width / 2.0), h * (height / 2.0));
+                prism_mesh(point, axis, extent_mm, &[-a - b, a - b, a + b, -a + b])
+            }
+            Shape::BoxEdge { point, edge, outward, up, thickness } => {
+                let centre = point - outward * (extent_mm / 2.0);
+                let (a, b) = (outward * (extent_mm / 2.0), up * (thickness / 2.0));
+                let mut m = prism_mesh(&centre, edge, extent_mm, &[-a - b, a - b, a + b, -a + b]);
+                if edge.dot(&outward.cross(up)) < 0.0 {
+                    m.flip();
+                }
+                m
+            }
+            Shape::Plane { point, normal } => {
+                let (u, v) = perpendicular_pair(normal);
+                let t = (extent_mm * 0.02).max(1.0);
+                let centre = point - normal * (t / 2.0);
+                let (a, b) = (u * (extent_mm / 2.0), v * (extent_mm / 2.0));
+                prism_mesh(&centre, normal, t, &[-a - b, a - b, a + b, -a + b])
+            }
+        }
+    }
+}
+
+fn box2_sd(x: f64, y: f64, hx: f64, hy: f64) -> f64 {
+    let (dx, dy) = (x.abs() - hx, y.abs() - hy);
+    let outside = (dx.max(0.0).powi(2) + dy.max(0.0).powi(2)).sqrt();
+    outside + dx.max(dy).min(0.0)
+}
+
+/// A closed prism: the CCW (seen from +axis) outline `ring` swept along `axis` by `length`,
+/// centred on `centre`.
+fn prism_mesh(centre: &Point3<f64>, axis: &Vector3<f64>, length: f64, ring: &[Vector3<f64>]) -> Mesh {
+    let n = ring.len() as u32;
+    let a = axis.normalize() * (length / 2.0);
+    let mut m = Mesh::default();
+    for r in ring {
+        m.vertices.push(centre + r - a);
+    }
+    for r in ring {
+        m.vertices.push(centre + r + a);
+    }
+    let (bot_c, top_c) = (2 * n, 2 * n + 1);
+    m.vertices.push(centre - a);
+    m.vertices.push(centre + a);
+    for i in 0..n {
+        let j = (i + 1) % n;
+        m.triangles.push([i, j, n + j]);
+        m.triangles.push([i, n + j, n + i]);
+        m.triangles.push([bot_c, j, i]);
+        m.triangles.push([top_c, n + i, n + j]);
+    }
+    // Orientation depends on the ring's handedness about the axis: make the volume positive.
+    if m.volume() < 0.0 {
+        m.flip();
+    }
+    m
+}
+
 /// One object in the world frame, mm.
 #[derive(Clone, Debug)]
 pub struct PlacedObject {
@@ -86,10 +264,98 @@ pub struct PlacedObject {
     pub mass_kg: f64,
     /// World centre of mass (mm).
     pub center_of_mass: Point3<f64>,
-    /// The job section (free-form options, holder choice).
-    pub section: ObjectSection,
+    /// How the job asks for it to be held.
+    pub holder: HolderChoice,
+    /// The object is itself printed and fused to the rod.
+    pub printed: bool,
+    /// Free-form shell settings (used when the object gets a shell), world mm.
+    pub shell: ShellSettings,
     /// The pose applied to the mesh (mesh units -> world mm).
     pub pose: Matrix4<f64>,
+}
+
+/// The job's `holder = ...`, typed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HolderChoice {
+    /// `"auto"`: every holder that fits the shape, or a shell without a shape.
+    Auto,
+    /// `"free_form"`: a shell grown on the mesh.
+    FreeForm,
+    /// One named mechanical holder type.
+    Mechanical(HolderKind),
+}
+
+impl HolderChoice {
+    /// Parses a validated job's `holder` value.
+    fn from_job(name: &str) -> HolderChoice {
+        match name {
+            "free_form" => HolderChoice::FreeForm,
+            other => HolderKind::from_name(other).map_or(HolderChoice::Auto, HolderChoice::Mechanical),
+        }
+    }
+}
+
+/// An object's free-form settings in the world frame, mm.
+#[derive(Clone, Debug)]
+pub struct ShellSettings {
+    /// The options of shell growth (free directions normalised, regions in mm).
+    pub options: FreeFormOptions,
+    /// The user's planes to split a shell along when nothing is free (mm; empty: automatic).
+    pub split_planes: Vec<SplitPlane>,
+    /// Wall thickness of the shell (mm).
+    pub thickness_mm: f64,
+    /// Gap between shell and object (mm).
+    pub clearance_mm: f64,
+}
+
+impl ShellSettings {
+    /// True when the user left no motion free (a shell must then be split to be put on).
+    pub fn nothing_free(&self) -> bool {
+        self.options.free_directions.is_empty() && self.options.free_motions.is_empty()
+    }
+}
+
+/// Job-wide settings, typed and in mm, kg, MPa.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// The job's name for messages and the report.
+    pub job_name: String,
+    /// Safety factor s.
+    pub safety_factor: f64,
+    /// Rod material's allowable stress (MPa).
+    pub sigma_max_mpa: f64,
+    /// Print material density (g/cm^3) for mass estimates.
+    pub density_g_cm3: f64,
+    /// Designs to show (n).
+    pub candidates: usize,
+    /// Designs generated before choosing (m).
+    pub generated: usize,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// `$fn` of round parts in the assemblies.
+    pub fragments: u32,
+    /// Number of rods.
+    pub rod_count: usize,
+    /// Smallest rod radius the user asks for (mm, 0 when none).
+    pub rod_min_radius_mm: f64,
+}
+
+impl Settings {
+    fn from_job(job: &Job) -> Settings {
+        let f = &job.file;
+        Settings {
+            job_name: job.display_name(),
+            safety_factor: f.safety_factor,
+            sigma_max_mpa: f.material.sigma_max_mpa,
+            density_g_cm3: f.material.density_g_cm3,
+            candidates: f.output.candidates,
+            generated: f.output.generated,
+            seed: f.output.seed,
+            fragments: f.output.fragments,
+            rod_count: f.rod.count.unwrap_or(1),
+            rod_min_radius_mm: f.rod.min_radius.map_or(0.0, |r| r * f.units.to_mm()),
+        }
+    }
 }
 
 impl PlacedObject {
@@ -116,16 +382,16 @@ impl PlacedObject {
     }
 
     /// True when the object gets a free-form shell (`holder = "free_form"`, or `"auto"` with no
-    /// attachment area).
+    /// attachment area: no shape, and detection found none).
     pub fn is_free_form(&self) -> bool {
-        !self.section.printed && (self.section.holder == "free_form" || (self.areas.is_empty() && self.section.holder == "auto"))
+        !self.printed && (self.holder == HolderChoice::FreeForm || (self.areas.is_empty() && self.holder == HolderChoice::Auto))
     }
 
     /// The holder kinds this object may use: the one its job names, else all.
     pub fn allowed_kinds(&self) -> Vec<HolderKind> {
-        match HolderKind::from_name(&self.section.holder) {
-            Some(k) => vec![k],
-            None => HolderKind::ALL.to_vec(),
+        match self.holder {
+            HolderChoice::Mechanical(k) => vec![k],
+            _ => HolderKind::ALL.to_vec(),
         }
     }
 }
@@ -139,6 +405,8 @@ pub struct Scene {
     pub base: PlacedObject,
     /// Unit gravity direction.
     pub gravity: Vector3<f64>,
+    /// Job-wide settings.
+    pub settings: Settings,
     /// Notes for the report (a detection that fell back to a free-form shell, ...).
     pub warnings: Vec<String>,
 }
@@ -180,6 +448,51 @@ fn shape_to_world(spec: &ShapeSpec, s: f64) -> Shape {
     }
 }
 
+/// The free-form settings of `o` in world mm (`mesh_tris`: triangles of the posed mesh, for
+/// triangle lists).
+fn shell_settings(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, mesh_tris: usize) -> ShellSettings {
+    let s = job.file.units.to_mm();
+    let out = &job.file.output;
+    let options = FreeFormOptions {
+        free_directions: o.free_directions.iter().map(|d| Vector3::from(*d).normalize()).collect(),
+        free_motions: o.free_motions.clone(),
+        uncoverable: o
+            .uncoverable
+            .iter()
+            .map(|u| match u {
+                UncoverableSpec::Normal { normal, within_deg } => {
+                    Uncoverable::Normal { normal: Vector3::from(*normal).normalize(), within_deg: *within_deg }
+                }
+                UncoverableSpec::Box { r#box } => {
+                    Uncoverable::Box { min: Point3::from(Vector3::from(r#box.min) * s), max: Point3::from(Vector3::from(r#box.max) * s) }
+                }
+                UncoverableSpec::Triangles { triangles } => {
+                    Uncoverable::Triangles(triangles.iter().copied().filter(|&t| t < mesh_tris).collect())
+                }
+            })
+            .collect(),
+        convex_hull: match &o.convex_hull {
+            ConvexHullSetting::Bool(true) => HullMode::Always,
+            ConvexHullSetting::Bool(false) => HullMode::Never,
+            ConvexHullSetting::Word(_) => HullMode::Auto,
+        },
+        gravity: *gravity,
+        threshold: o.holdability_threshold.unwrap_or(DEFAULT_HOLDABILITY_THRESHOLD),
+        generated: out.generated,
+        candidates: out.candidates,
+        seed: out.seed,
+    };
+    let split_planes = o
+        .split_planes
+        .iter()
+        .map(|p| SplitPlane { point: Point3::from(Vector3::from(p.point) * s), normal: Vector3::from(p.normal) })
+        .collect();
+    ShellSettings { options, split_planes, thickness_mm: o.shell_thickness_mm, clearance_mm: o.clearance_mm }
+}
+
+/// The method's normalised holdability threshold when the job gives none.
+pub const DEFAULT_HOLDABILITY_THRESHOLD: f64 = 0.1;
+
 /// What detection to run for `o`: `(options, explicit)`; `None` when the object has a labelled
 /// shape, is printed or free-form, or has no mesh.
 fn detection_request(o: &ObjectSection) -> Option<(DetectSpec, bool)> {
@@ -190,8 +503,8 @@ fn detection_request(o: &ObjectSection) -> Option<(DetectSpec, bool)> {
     }
 }
 
-/// Runs detection on the posed mesh and keeps the shapes a holder fits: `(areas, detection)`,
-/// or the reason nothing usable was found.
+/// Runs detection on the posed mesh and keeps the shapes a holder fits: `(areas, detection,
+/// why none)`; `why none` says what was found or came closest when no area is usable.
 fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64) -> (Vec<AttachmentArea>, Option<Detection>, Option<String>) {
     let opts = DetectOptions { tolerance_mm: spec.tolerance_mm, angle_deg: spec.angle_deg.unwrap_or(detect::DEFAULT_ANGLE_DEG), seed };
     let det = match detect::detect_shapes(mesh, &opts) {
@@ -218,13 +531,13 @@ fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64)
     } else if det.shapes.is_empty() {
         Some(det.nothing_found())
     } else {
-        let found: Vec<String> = det.shapes.iter().map(crate::detect::describe::label).collect();
+        let found: Vec<String> = det.shapes.iter().map(detect::describe::label).collect();
         Some(format!("found {} ({}), but no holder fits any: {}", found.len(), found.join(", "), reasons.join("; ")))
     };
     (areas, Some(det), why)
 }
 
-fn place(job: &Job, o: &ObjectSection, warnings: &mut Vec<String>) -> Result<PlacedObject, SceneError> {
+fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, warnings: &mut Vec<String>) -> Result<PlacedObject, SceneError> {
     let s = job.file.units.to_mm();
     let pose = Matrix4::new_translation(&v3(o.translate, s)) * euler_xyz_deg(o.rotate_deg);
     let mesh = match &o.mesh {
@@ -243,12 +556,13 @@ fn place(job: &Job, o: &ObjectSection, warnings: &mut Vec<String>) -> Result<Pla
         }
     };
     let shape = o.labelled_shape().map(|sp| shape_to_world(sp, s));
+    let holder = HolderChoice::from_job(&o.holder);
     let mut areas: Vec<AttachmentArea> = shape.iter().cloned().map(AttachmentArea::labelled).collect();
     let mut detection = None;
     if let (Some((spec, explicit)), Some(m)) = (detection_request(o), &mesh) {
-        let kinds = match HolderKind::from_name(&o.holder) {
-            Some(k) => vec![k],
-            None => HolderKind::ALL.to_vec(),
+        let kinds = match holder {
+            HolderChoice::Mechanical(k) => vec![k],
+            _ => HolderKind::ALL.to_vec(),
         };
         let (found, det, why) = detect_areas(m, &spec, &kinds, job.file.output.seed);
         detection = det;
@@ -271,6 +585,7 @@ fn place(job: &Job, o: &ObjectSection, warnings: &mut Vec<String>) -> Result<Pla
         (None, None, Some(sh)) => sh.point(),
         _ => Point3::origin(),
     };
+    let shell = shell_settings(job, o, gravity, mesh.as_ref().map_or(0, |m| m.triangles.len()));
     Ok(PlacedObject {
         name: o.name.clone(),
         role: o.role,
@@ -281,18 +596,20 @@ fn place(job: &Job, o: &ObjectSection, warnings: &mut Vec<String>) -> Result<Pla
         detection,
         mass_kg: o.mass_kg.unwrap_or(0.0),
         center_of_mass,
-        section: o.clone(),
+        holder,
+        printed: o.printed,
+        shell,
         pose,
     })
 }
 
 /// Loads and places both objects and checks that they do not intersect.
 pub fn build_scene(job: &Job) -> Result<Scene, SceneError> {
-    let mut warnings = Vec::new();
-    let held = place(job, job.held(), &mut warnings)?;
-    let base = place(job, job.base(), &mut warnings)?;
     let g = v3(job.file.gravity, 1.0).normalize();
-    let scene = Scene { held, base, gravity: g, warnings };
+    let mut warnings = Vec::new();
+    let held = place(job, job.held(), &g, &mut warnings)?;
+    let base = place(job, job.base(), &g, &mut warnings)?;
+    let scene = Scene { held, base, gravity: g, settings: Settings::from_job(job), warnings };
     if let Some(depth) = penetration_depth(&scene.held, &scene.base) {
         return Err(SceneError::Intersecting {
             job: job.display_name(),

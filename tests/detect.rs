@@ -49,7 +49,7 @@ fn welded(parts: Vec<Mesh>) -> Mesh {
 /// A frame (e1, e2, axis) around `axis`.
 fn frame(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
     let a = axis.normalize();
-    let (u, v) = autoconnect::scene::perpendicular_pair(&a);
+    let (u, v) = autoconnect::geom::perpendicular_pair(&a);
     (u, v, a)
 }
 
@@ -377,6 +377,7 @@ fn holder_lengths_match_the_modules() {
                 required_force_n: 0.0,
                 grip_torque_nm: 0.0,
                 required_torque_nm: 0.0,
+                lever_arm_mm: 0.0,
                 clamped: false,
                 warnings: vec![],
                 evaluations: 0,
@@ -552,6 +553,7 @@ translate = [-51, 0, 0]
         engine: Some(autoconnect::render::Engine::Embedded),
         previews: false,
         progress: false,
+        only_valid: false,
     };
     autoconnect::pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("{e}"));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
@@ -592,7 +594,7 @@ translate = [-51, 0, 0]
     }
     // The placement preview draws the detected shapes, labelled.
     let scene = autoconnect::scene::build_scene(&job).unwrap();
-    let pic = autoconnect::pictures::job_scene(&scene, &job);
+    let pic = autoconnect::pictures::job_scene(&scene);
     let labels: Vec<String> = pic
         .items
         .iter()

@@ -11,3 +11,4 @@ mod pipeline;
 mod preview;
 mod scad_language;
 mod solids;
+mod verdicts;

@@ -16,7 +16,8 @@
 use super::{DetectedShape, Extent};
 use crate::holders::optimize::HolderDesign;
 use crate::holders::{table, HolderKind};
-use crate::shape::{perpendicular_pair, Shape};
+use crate::geom::perpendicular_pair;
+use crate::scene::Shape;
 use nalgebra::{Point3, Vector3};
 
 /// Extra length of the strap pipe clamp's saddle beyond its strap (two 3 mm walls).
@@ -93,9 +94,26 @@ pub fn holder_length(design: &HolderDesign) -> f64 {
 }
 
 impl AttachmentArea {
+    /// The id of a labelled shape's area.
+    pub const LABELLED_ID: &'static str = "shape";
+
     /// A labelled shape, unlimited.
     pub fn labelled(shape: Shape) -> AttachmentArea {
-        AttachmentArea { id: "shape".into(), shape, reach: Reach::Unlimited }
+        AttachmentArea { id: Self::LABELLED_ID.into(), shape, reach: Reach::Unlimited }
+    }
+
+    /// The shape with its point moved along its axis (or edge) to the foot of `aim`, where a
+    /// holder aimed there sits; a labelled shape and a plane are returned as they are (a
+    /// labelled holder sits at the labelled point; on a plane the holder frame takes the foot
+    /// of its aim itself).
+    pub fn shape_at(&self, aim: &Point3<f64>) -> Shape {
+        let (Reach::Axial { .. }, Some(axis)) = (&self.reach, slide_axis(&self.shape)) else { return self.shape.clone() };
+        let shift = axis * (aim - self.shape.point()).dot(&axis);
+        let mut s = self.shape.clone();
+        match &mut s {
+            Shape::Cylinder { point, .. } | Shape::RectPrism { point, .. } | Shape::BoxEdge { point, .. } | Shape::Plane { point, .. } => *point += shift,
+        }
+        s
     }
 
     /// A detected shape, limited to what a holder can reach of it; `None` when nothing of it

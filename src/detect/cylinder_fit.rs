@@ -7,7 +7,7 @@
 //! centroid, so the rotations turn the axis about the middle of the data.
 
 use super::primitive::Primitive;
-use crate::shape::perpendicular_pair;
+use crate::geom::perpendicular_pair;
 use nalgebra::{Point3, SMatrix, SVector, Vector3};
 
 /// Most Levenberg-Marquardt iterations.

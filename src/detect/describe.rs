@@ -8,9 +8,9 @@ use super::primitive::Primitive;
 use super::{DetectedShape, Detection, Extent};
 use crate::holders::HolderKind;
 use crate::job::ShapeSpec;
-use crate::shape::Shape;
+use crate::scene::Shape;
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// `x` rounded to `digits` decimals, without a negative zero.
 fn round(x: f64, digits: i32) -> f64 {
@@ -112,13 +112,13 @@ pub fn label(d: &DetectedShape) -> String {
 }
 
 /// One entry of `detected_shapes` (report.json) and of `autoconnect detect --json`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ShapeEntry {
     /// `d1`, `d2`, ...
     pub id: String,
     /// `cylinder`, `rect_prism`, `box_edge` or `plane`.
     #[serde(rename = "type")]
-    pub kind: &'static str,
+    pub kind: String,
     /// The shape as a job file writes it (mm, world frame).
     pub shape: ShapeSpec,
     /// The same as a job-file line.
@@ -132,28 +132,30 @@ pub struct ShapeEntry {
     /// Fraction of the surface in the shape's region that fits it.
     pub fit_fraction: f64,
     /// Length where it is that shape (axis and edge shapes), centred on `point` (mm).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length_mm: Option<f64>,
     /// The stretch a holder can reach, as offsets from `point` along the axis or edge (mm).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub usable_mm: Option<[f64; 2]>,
     /// Arc a cylinder covers (degrees).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arc_deg: Option<f64>,
     /// How far a board reaches back from its edge (mm).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_mm: Option<f64>,
     /// A plane's footprint (mm).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub size_mm: Option<[f64; 2]>,
     /// A plane's largest free disc, centred on `point` (mm).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub usable_diameter_mm: Option<f64>,
     /// Ids of the planes a prism or edge is made of.
+    #[serde(default)]
     pub faces: Vec<String>,
     /// Holder types that fit this area.
-    pub holders: Vec<&'static str>,
+    pub holders: Vec<String>,
     /// Why the other holder types of its shape do not fit.
+    #[serde(default)]
     pub too_small: Vec<String>,
 }
 
@@ -162,7 +164,7 @@ pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
     let (holders, too_small) = match AttachmentArea::detected(d) {
         Some(a) => {
             let (ok, why) = a.fitting(kinds);
-            (ok.into_iter().map(|k| k.name()).collect(), why)
+            (ok.into_iter().map(|k| k.name().to_string()).collect(), why)
         }
         None => (Vec::new(), vec![format!("the object's own surface stands in the way of a holder all along {}", d.id)]),
     };
@@ -182,7 +184,7 @@ pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
     }
     ShapeEntry {
         id: d.id.clone(),
-        kind: d.shape.type_name(),
+        kind: d.shape.type_name().to_string(),
         shape: spec_of(&d.shape),
         toml: toml_line(&d.shape),
         area_mm2: round(d.area_mm2, 1),

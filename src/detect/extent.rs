@@ -14,7 +14,7 @@
 
 use super::sampling::samples;
 use super::surface::Surface;
-use crate::shape::perpendicular_pair;
+use crate::geom::perpendicular_pair;
 use nalgebra::{Matrix3, Point3, Vector3};
 
 /// Angular sectors around a cylinder's axis.

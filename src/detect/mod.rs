@@ -38,7 +38,7 @@ pub mod sampling;
 pub mod surface;
 
 use crate::mesh::Mesh;
-use crate::shape::Shape;
+use crate::scene::Shape;
 use extent::{cylinder_profile, sample_spacing, PlaneRegion};
 use nalgebra::{Point3, Vector3};
 use primitive::Primitive;

@@ -34,7 +34,7 @@ mod tests {
     #[test]
     fn points_on_a_tilted_plane_give_it_back() {
         let n = Vector3::new(1.0, -2.0, 2.0).normalize();
-        let (u, v) = crate::shape::perpendicular_pair(&n);
+        let (u, v) = crate::geom::perpendicular_pair(&n);
         let pts: Vec<(Point3<f64>, f64)> =
             (0..50).map(|i| (Point3::new(3.0, 1.0, -2.0) + u * (i % 7) as f64 + v * (i / 7) as f64, 1.0 + (i % 3) as f64)).collect();
         let Some(Primitive::Plane { point, normal }) = fit_plane(&pts, &n) else { panic!() };

@@ -56,7 +56,7 @@ impl Primitive {
             Primitive::Plane { normal, .. } => *normal,
             Primitive::Cylinder { point, axis, .. } => {
                 let d = p - point;
-                (d - axis * d.dot(axis)).try_normalize(1e-12).unwrap_or_else(|| crate::shape::perpendicular_pair(axis).0)
+                (d - axis * d.dot(axis)).try_normalize(1e-12).unwrap_or_else(|| crate::geom::perpendicular_pair(axis).0)
             }
         }
     }
@@ -130,7 +130,7 @@ mod tests {
     #[test]
     fn two_points_on_a_pipe_give_the_pipe() {
         let (r, axis) = (7.0, Vector3::new(0.0, 0.6, 0.8));
-        let (u, v) = crate::shape::perpendicular_pair(&axis);
+        let (u, v) = crate::geom::perpendicular_pair(&axis);
         let at = |phi: f64, t: f64| {
             let n = u * phi.cos() + v * phi.sin();
             (Point3::new(1.0, 2.0, 3.0) + n * r + axis * t, n)

@@ -10,7 +10,7 @@ use super::primitives::cylinder;
 use super::scene::Item;
 use crate::detect::{describe, DetectedShape, Detection, Extent};
 use crate::mesh::Mesh;
-use crate::shape::Shape;
+use crate::scene::Shape;
 
 /// Opacity of detected shapes.
 pub const DETECTED_ALPHA: f32 = 0.4;
