@@ -269,7 +269,7 @@ pub fn detect_shapes(mesh: &Mesh, opts: &DetectOptions) -> Result<Detection, Det
     };
     let s = Surface::new(mesh)?;
     lap("surface");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0015_E0D1_5E);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0000_15E0_D15E);
     let noise = noise::estimate_noise(&s, &mut rng);
     let needed = (NOISE_MULTIPLE * noise.sigma_mm).max(tolerance_floor(s.diagonal));
     let mut notes = Vec::new();

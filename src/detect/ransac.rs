@@ -117,7 +117,7 @@ pub fn refit(s: &Surface, elements: &[u32], p: &Primitive) -> Option<Primitive> 
 }
 
 fn stream(seed: u64, round: usize, index: usize) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_DE7E_C7u64.wrapping_mul(round as u64 + 1));
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005E_EDDE_7EC7_u64.wrapping_mul(round as u64 + 1));
     rng.set_stream(index as u64);
     rng
 }
@@ -132,7 +132,7 @@ fn draw_candidate(
     epsilon: f64,
 ) -> Option<Primitive> {
     let t0 = subset[rng.gen_range(0..subset.len())] as usize;
-    if index % 2 == 0 {
+    if index.is_multiple_of(2) {
         return Some(Primitive::plane_through(&s.centroid[t0], &normals[t0]));
     }
     let level = rng.gen_range(1..=LEVELS);
