@@ -160,8 +160,8 @@ pub struct ObjectEntry {
     /// Mesh bounding box in world mm: [min, max].
     pub bbox_mm: Option<[[f64; 3]; 2]>,
     /// Standard shapes found on the mesh (when detection ran), largest first; candidates'
-    /// mechanical holders name the one they grip in `area`.
-    #[serde(default)]
+    /// mechanical holders name the one they grip in `area`. Absent when detection did not run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub detected_shapes: Vec<crate::detect::describe::ShapeEntry>,
 }
 
@@ -635,7 +635,7 @@ mod tests {
     "holders": [{"object": "bunny", "type": "printed", "volume_mm3": 10.0},
                 {"object": "window", "type": "suction_cup", "fit": {}, "params": {"cup_d": 40.0}, "volume_mm3": 5.0,
                  "grip_force_n": 30.0, "required_force_n": 14.7, "grip_torque_nm": 1.0, "required_torque_nm": 0.5,
-                 "lever_arm_mm": 12.5, "clamped": true, "warnings": ["clamped"]}],
+                 "lever_arm_mm": 12.5, "area": "d2", "clamped": true, "warnings": ["clamped"]}],
     "rod": {"from": [0.0, 0.0, 0.0], "to": [0.0, 1.0, 0.0], "radius_mm": 3.0, "required_radius_mm": 2.5, "length_mm": 1.0},
     "rods": [],
     "volume_mm3": 15.0, "volume_measured": false, "mass_g": 0.0186, "grip_margin": null, "holdability": null, "mesh_check": null,
