@@ -52,12 +52,27 @@ pub fn connect(job_path: &Path, opts: &ConnectOptions, json: bool) -> Result<u8>
     if json {
         println!("{}", serde_json::to_string_pretty(&outcome.report)?);
     }
-    print_summary(&outcome.report, &opts.out_dir);
+    if opts.progress {
+        print_summary(&outcome.report, &opts.out_dir);
+    }
     Ok(if outcome.report.candidates.iter().any(|c| c.valid) { 0 } else { NO_VALID_CANDIDATE })
 }
 
 /// Exit code of `connect` when it wrote its folder but no candidate passed every check.
 pub const NO_VALID_CANDIDATE: u8 = 4;
+/// One line for an error and its causes: each cause is added only when the message does not
+/// already say it (our errors embed their source's text, which anyhow would repeat).
+pub fn error_message(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg.push_str(": ");
+            msg.push_str(&c);
+        }
+    }
+    msg
+}
 
 /// Splits `-D name=value` flags.
 pub fn parse_defines(defines: &[String]) -> Result<Vec<(String, String)>> {
@@ -287,4 +302,21 @@ pub fn detect(mesh_path: &Path, units: &str, tolerance: Option<f64>, angle: f64,
         bail!("{}: {e}", mesh_path.display());
     }
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Input that broke it: a missing job file printed "cannot read job file: No such file or
+    /// directory (os error 2): No such file or directory (os error 2)".
+    #[test]
+    fn error_causes_are_not_repeated() {
+        let e = anyhow::Error::from(job::load_job(Path::new("/nonexistent/job.toml")).unwrap_err());
+        let m = error_message(&e);
+        assert_eq!(m.matches("os error 2").count(), 1, "{m}");
+        let with_context = Err::<(), _>(e).context("loading the job").unwrap_err();
+        let m = error_message(&with_context);
+        assert!(m.starts_with("loading the job: /nonexistent/job.toml") && m.matches("os error 2").count() == 1, "{m}");
+    }
 }
