@@ -8,6 +8,17 @@ use crate::render::{self, Engine};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 
+/// Writes `text` and a newline to stdout. A reader that went away (`autoconnect check x.stl |
+/// head -1`) ends the output quietly instead of failing.
+fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|_| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("cannot write to stdout"),
+        _ => Ok(()),
+    }
+}
+
 fn check_mesh_ext(out: &Path) -> Result<()> {
     match out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("stl") | Some("3mf") => Ok(()),
@@ -30,13 +41,18 @@ fn print_summary(report: &crate::report::Report, out: &Path) {
     }
     for c in &report.candidates {
         let types: Vec<&str> = c.holders.iter().map(|h| h.type_name()).collect();
+        let print = c.print.as_ref().map(|p| {
+            let time = p.estimate.as_ref().filter(|e| e.failures.is_empty()).map(|e| format!(", {}", crate::print::estimate::duration_text(e.total_time_s)));
+            format!("  {} part(s){}", p.parts.len(), time.unwrap_or_default())
+        });
         eprintln!(
-            "  {}: {}  volume {:.0} mm^3 ({:.1} g)  rod r {:.2} mm{}",
+            "  {}: {}  volume {:.0} mm^3 ({:.1} g)  rod r {:.2} mm{}{}",
             c.id,
             types.join(" + "),
             c.volume_mm3,
             c.mass_g,
             c.rod.radius_mm,
+            print.unwrap_or_default(),
             if c.valid { String::new() } else { format!("  INVALID: {}", c.failed_checks.iter().map(|f| f.detail.as_str()).collect::<Vec<_>>().join("; ")) }
         );
     }
@@ -50,7 +66,7 @@ pub fn connect(job_path: &Path, opts: &ConnectOptions, json: bool) -> Result<u8>
     let job = job::load_job(job_path)?;
     let outcome = pipeline::connect(&job, opts)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&outcome.report)?);
+        print_stdout(&serde_json::to_string_pretty(&outcome.report)?)?;
     }
     if opts.progress {
         print_summary(&outcome.report, &opts.out_dir);
@@ -89,6 +105,50 @@ pub fn parse_defines(defines: &[String]) -> Result<Vec<(String, String)>> {
         .collect()
 }
 
+/// The minimums a .scad file's comments ask for: a comment line saying `at least <number>` right
+/// above a top-level assignment `name = ...;` (as the assembly's `rod_r`: "the load needs at
+/// least 3.35 mm"), as `(name, minimum, 1-based line)`.
+pub fn required_minimums(source: &str) -> Vec<(String, f64, usize)> {
+    let mut out = Vec::new();
+    let mut pending: Option<f64> = None;
+    for (i, line) in source.lines().enumerate() {
+        let t = line.trim();
+        if let Some(comment) = t.strip_prefix("//") {
+            pending = comment.split("at least").nth(1).and_then(|rest| {
+                let num: String = rest.trim_start().chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+                num.trim_end_matches('.').parse::<f64>().ok()
+            });
+            continue;
+        }
+        if let (Some(min), Some((name, _))) = (pending.take(), t.split_once('=')) {
+            let name = name.trim();
+            if !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                out.push((name.to_string(), min, i + 1));
+            }
+        }
+    }
+    out
+}
+
+/// Warnings for `-D name=value` overrides below the minimum the file's comments give for `name`
+/// ([`required_minimums`]); values are OpenSCAD expressions, evaluated as such.
+pub fn below_required_minimum(file: &Path, defines: &[(String, String)]) -> Vec<String> {
+    let Ok(source) = std::fs::read_to_string(file) else { return Vec::new() };
+    let minimums = required_minimums(&source);
+    let mut out = Vec::new();
+    for (name, value) in defines {
+        let Some((_, min, line)) = minimums.iter().find(|(n, _, _)| n == name) else { continue };
+        let v = value.parse::<f64>().ok().or_else(|| render::lang::eval_expression(file, value).ok().and_then(|v| v.as_f64()));
+        if let Some(v) = v.filter(|v| v < min) {
+            out.push(format!(
+                "-D {name}={value}: {v} is below the {min} the comment above {name} asks for ({}:{line}); the part may not carry the load",
+                file.display()
+            ));
+        }
+    }
+    out
+}
+
 /// `autoconnect render`.
 pub fn render(file: &Path, out: &Path, engine: Engine, defines: &[String], force: bool) -> Result<u8> {
     check_mesh_ext(out)?;
@@ -96,8 +156,11 @@ pub fn render(file: &Path, out: &Path, engine: Engine, defines: &[String], force
         bail!("{}: already exists; pass --force to overwrite it", out.display());
     }
     let defines = parse_defines(defines)?;
+    for w in below_required_minimum(file, &defines) {
+        eprintln!("warning: {w}");
+    }
     let t = std::time::Instant::now();
-    let mesh = render::render_file(file, &defines, engine)?;
+    let mesh = crate::mesh::clean::for_writing(&render::render_file(file, &defines, engine)?);
     let rep = check::inspect(&mesh);
     io::save(&mesh, out, force)?;
     eprintln!(
@@ -121,11 +184,15 @@ pub fn check(mesh: &Path, json: bool) -> Result<u8> {
         v["printable"] = serde_json::json!(rep.printable());
         v["problems"] = serde_json::json!(rep.problems());
         v["units"] = serde_json::json!("file units (mm for our outputs)");
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        print_stdout(&serde_json::to_string_pretty(&v)?)?;
     } else {
         let b = m.bbox();
-        println!(
-            "{}: {} triangles, {} vertices, volume {:.3}, area {:.3}, genus {}, components {}, bbox {:.3} x {:.3} x {:.3}",
+        let verdict = match rep.problems() {
+            None => "printable: watertight, consistently oriented, positive volume".to_string(),
+            Some(p) => format!("NOT printable: {p}"),
+        };
+        print_stdout(&format!(
+            "{}: {} triangles, {} vertices, volume {:.3}, area {:.3}, genus {}, components {}, bbox {:.3} x {:.3} x {:.3}\n{verdict}",
             mesh.display(),
             rep.triangles,
             rep.vertices,
@@ -136,19 +203,23 @@ pub fn check(mesh: &Path, json: bool) -> Result<u8> {
             b.size().x,
             b.size().y,
             b.size().z
-        );
-        match rep.problems() {
-            None => println!("printable: watertight, consistently oriented, positive volume"),
-            Some(p) => println!("NOT printable: {p}"),
-        }
+        ))?;
     }
     Ok(if rep.printable() { 0 } else { 3 })
 }
 
-/// `autoconnect demo`.
-pub fn demo(out: &Path, force: bool) -> Result<u8> {
+/// `autoconnect demo`; `slice`: print estimates from PrusaSlicer when it is installed.
+pub fn demo(out: &Path, force: bool, slice: bool) -> Result<u8> {
     let job = crate::examples::demo_job();
-    let opts = ConnectOptions { out_dir: out.to_path_buf(), force, engine: Some(Engine::Embedded), previews: true, progress: true, only_valid: false };
+    let opts = ConnectOptions {
+        out_dir: out.to_path_buf(),
+        force,
+        engine: Some(Engine::Embedded),
+        previews: true,
+        progress: true,
+        only_valid: false,
+        slice,
+    };
     let outcome = pipeline::connect(&job, &opts)?;
     print_summary(&outcome.report, out);
     if let Some(stl) = outcome.report.candidates.first().and_then(|c| c.files.stl.as_ref()) {
@@ -179,7 +250,7 @@ pub fn pick(dir: &Path, id: &str, out: &Path, force: bool) -> Result<u8> {
         format!("{}: no candidate '{id}' (have {})", report_path.display(), ids.join(", "))
     })?;
     let assembly = dir.join(&c.files.assembly);
-    let mesh = render::render_file(&assembly, &[], Engine::Embedded)?;
+    let mesh = crate::mesh::clean::for_writing(&render::render_file(&assembly, &[], Engine::Embedded)?);
     io::save(&mesh, out, force)?;
     let rep = check::inspect(&mesh);
     eprintln!("wrote {} ({} triangles, volume {:.1} mm^3, printable: {})", out.display(), rep.triangles, rep.volume, rep.printable());

@@ -6,7 +6,8 @@
 //! ```text
 //! job (TOML) -> scene (placed objects, mm) -> holders (mechanical | free-form)
 //!            -> rod -> assembly (.scad per candidate) -> render (mesh: embedded | OpenSCAD)
-//!            -> report.json, connector.stl / .3mf, previews
+//!            -> print (parts laid flat, bill of materials, estimates)
+//!            -> report.json, connector.stl / .3mf, parts/, print.3mf, previews
 //! ```
 //!
 //! Units everywhere: millimetres, kilograms, newtons, MPa.
@@ -22,6 +23,7 @@ pub mod freeform;
 pub mod rod;
 pub mod assembly;
 pub mod render;
+pub mod print;
 pub mod report;
 pub mod pictures;
 pub mod printable;

@@ -42,6 +42,9 @@ enum Command {
         /// Leave out candidates that fail a check (default: list them after the valid ones).
         #[arg(long)]
         only_valid: bool,
+        /// Do not slice the parts with PrusaSlicer (no print time or filament estimate).
+        #[arg(long)]
+        no_slice: bool,
     },
     /// Render a .scad file to a validated STL or 3MF.
     Render {
@@ -76,6 +79,9 @@ enum Command {
         /// Replace an existing output folder.
         #[arg(long)]
         force: bool,
+        /// Do not slice the parts with PrusaSlicer (no print time or filament estimate).
+        #[arg(long)]
+        no_slice: bool,
     },
     /// Draw the job's objects as placed, before any computation.
     Preview {
@@ -155,13 +161,21 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     use autoconnect::commands as c;
     let result = match cli.command {
-        Command::Connect { job, out, force, engine, no_previews, json, quiet, only_valid } => {
-            let opts = autoconnect::pipeline::ConnectOptions { out_dir: out, force, engine: engine.engine(), previews: !no_previews, progress: !quiet, only_valid };
+        Command::Connect { job, out, force, engine, no_previews, json, quiet, only_valid, no_slice } => {
+            let opts = autoconnect::pipeline::ConnectOptions {
+                out_dir: out,
+                force,
+                engine: engine.engine(),
+                previews: !no_previews,
+                progress: !quiet,
+                only_valid,
+                slice: !no_slice,
+            };
             c::connect(&job, &opts, json)
         }
         Command::Render { file, out, engine, define, force } => c::render(&file, &out, engine, &define, force),
         Command::Check { mesh, json } => c::check(&mesh, json),
-        Command::Demo { out, force } => c::demo(&out, force),
+        Command::Demo { out, force, no_slice } => c::demo(&out, force, !no_slice),
         Command::Preview { job, out, force } => c::preview(&job, &out, force),
         Command::Pick { dir, id, out, force } => c::pick(&dir, &id, &out, force),
         Command::Detect { mesh, units, tolerance, angle, seed, json } => c::detect(&mesh, &units, tolerance, angle, seed, json),

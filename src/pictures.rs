@@ -431,6 +431,7 @@ pub fn write_previews(root: &Path, scene: &Scene, report: &Report, parts: &[Vec<
                 mesh,
                 valid: c.valid,
                 problems: c.failed_checks.iter().map(|f| f.detail.clone()).collect(),
+                print: c.print.clone(),
             }
         })
         .collect();

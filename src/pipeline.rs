@@ -4,7 +4,8 @@
 //! ```text
 //! job ──> scene::build_scene ──> holders::sides::design_sides ──> holders::sides::pair_designs
 //!   ──> place_candidate (holders::placement anchors, rod::plan_rods) ──> assembly::write_candidate
-//!   ──> render::connectors::make_connector ──> report ──> pictures::write_previews ──> commit
+//!   ──> render::connectors::make_connector ──> report ──> print::prepare (parts laid flat, BOM)
+//!   ──> print::slice_candidates (PrusaSlicer) ──> pictures::write_previews ──> commit
 //! ```
 //!
 //! [`connect`] stages all output in a temporary folder beside the target and renames it into
@@ -63,6 +64,9 @@ pub enum PipelineError {
     /// Rendering a candidate failed.
     #[error("candidate {0}")]
     Connector(String, #[source] ConnectorError),
+    /// A candidate's print-ready parts could not be made.
+    #[error("candidate {0}: print-ready parts")]
+    Print(String, #[source] crate::print::PrintError),
     /// The pictures could not be drawn.
     #[error(transparent)]
     Pictures(#[from] PictureError),
@@ -91,6 +95,9 @@ pub struct ConnectOptions {
     pub progress: bool,
     /// Leave out candidates that failed a check (instead of listing them after the valid ones).
     pub only_valid: bool,
+    /// Slice every valid candidate's parts with PrusaSlicer (when installed) for print time and
+    /// filament.
+    pub slice: bool,
 }
 
 /// What `connect` produced.
@@ -189,6 +196,13 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
     let (built, dropped) = rank(&root, built, opts.only_valid)?;
     let mut report = build_report(&scene, &built, warnings, Vec::new());
     report.dropped = dropped;
+    if opts.engine.is_some() {
+        stages.run("print", "laying parts flat", |_| prepare_prints(&root, &scene, &built, &mut report.candidates))?;
+        if opts.slice && crate::slicer::prusa_slicer_available() {
+            let density = |m: &str| crate::print::material_density(m, &scene.settings);
+            stages.run("slice", "slicing parts with PrusaSlicer", |_| crate::print::slice_candidates(&root, &density, &mut report.candidates));
+        }
+    }
     let parts: Vec<Vec<Mesh>> = built.iter().map(|b| solids_of(&b.placed.sides)).collect();
     if opts.previews {
         stages.run("preview", "drawing previews", |_| crate::pictures::write_previews(&root, &scene, &report, &parts))?;
@@ -365,6 +379,17 @@ fn rank(root: &Path, built: Vec<BuiltCandidate>, only_valid: bool) -> Result<(Ve
         b.placed.id = new_id;
     }
     Ok((valid, dropped))
+}
+
+/// The print-ready stage: each rendered candidate's parts laid flat, `print.3mf` and bill of
+/// materials ([`crate::print::prepare`]), in parallel; `entries` are the report's candidates in
+/// the order of `built`.
+fn prepare_prints(root: &Path, scene: &Scene, built: &[BuiltCandidate], entries: &mut [report::CandidateEntry]) -> Result<(), PipelineError> {
+    use rayon::prelude::*;
+    entries.par_iter_mut().zip(built).try_for_each(|(entry, b)| match &b.connector {
+        Some(c) => crate::print::prepare(root, entry, &c.mesh, &scene.settings).map_err(|e| PipelineError::Print(entry.id.clone(), e)),
+        None => Ok(()),
+    })
 }
 
 /// The solids of a candidate that are not holder-library modules (shells, printed objects).

@@ -196,6 +196,12 @@ pub struct CandidateFiles {
     /// The further parts of a split base-side shell.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub shell_parts_base: Vec<String>,
+    /// Every printed part on its own, laid flat (`cNN/parts/NAME.stl`), when rendered.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parts: Vec<String>,
+    /// All parts on one build plate (`cNN/print.3mf`), when rendered.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub print_3mf: Option<String>,
 }
 
 impl CandidateFiles {
@@ -215,6 +221,8 @@ impl CandidateFiles {
             target_mesh_base: fix_opt(&self.target_mesh_base),
             shell_parts_held: self.shell_parts_held.iter().map(fix).collect(),
             shell_parts_base: self.shell_parts_base.iter().map(fix).collect(),
+            parts: self.parts.iter().map(fix).collect(),
+            print_3mf: fix_opt(&self.print_3mf),
         }
     }
 }
@@ -316,6 +324,9 @@ pub struct MechanicalReport {
     pub clamped: bool,
     /// Notes (clamping).
     pub warnings: Vec<String>,
+    /// Holder frame -> world (mm), row-major 4x4, as placed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<[[f64; 4]; 4]>,
 }
 
 /// A free-form shell: where it was grown and how well it holds.
@@ -429,6 +440,9 @@ pub struct CandidateEntry {
     /// The checks that failed (empty for a valid candidate).
     #[serde(default)]
     pub failed_checks: Vec<FailedCheck>,
+    /// Print-ready output, when rendered: parts laid flat, bill of materials, print estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub print: Option<crate::print::PrintReady>,
 }
 
 impl CandidateEntry {
@@ -453,7 +467,7 @@ impl CandidateEntry {
 pub fn holder_report(object: &PlacedObject, side: usize, design: &SideDesign, files: &CandidateFiles) -> HolderReport {
     let name = object.name.clone();
     match design {
-        SideDesign::Mechanical { design: d, area, .. } => HolderReport::Mechanical(MechanicalReport {
+        SideDesign::Mechanical { design: d, area, pose, .. } => HolderReport::Mechanical(MechanicalReport {
             area: area.clone(),
             object: name,
             kind: d.kind,
@@ -467,6 +481,7 @@ pub fn holder_report(object: &PlacedObject, side: usize, design: &SideDesign, fi
             lever_arm_mm: d.lever_arm_mm,
             clamped: d.clamped,
             warnings: d.warnings.clone(),
+            pose: Some(std::array::from_fn(|r| std::array::from_fn(|c| pose[(r, c)]))),
         }),
         SideDesign::Shell(s) => {
             let (target_mesh, part_files) = if side == 0 {
@@ -566,6 +581,7 @@ pub fn candidate_entry(
         }),
         valid: connector.is_some() && failures.is_empty(),
         failed_checks: failed_checks(failures),
+        print: None,
     }
 }
 
@@ -612,7 +628,8 @@ mod tests {
     "id": "c01",
     "files": {"shell_parts_held": ["c01/shell_held_part2.stl"], "shell_held": "c01/shell_held.scad",
               "target_mesh_held": "c01/target_held.obj", "assembly": "c01/assembly.scad",
-              "parameters": "c01/assembly.json", "stl": "c01/connector.stl", "3mf": "c01/connector.3mf"},
+              "parameters": "c01/assembly.json", "stl": "c01/connector.stl", "3mf": "c01/connector.3mf",
+              "parts": ["c01/parts/connector.stl", "c01/parts/toggle_clamp_lever.stl"], "print_3mf": "c01/print.3mf"},
     "holders": [
       {"object": "mug", "type": "free_form", "target": "convexhull", "target_mesh": "c01/target_held.obj",
        "triangles": [1, 2], "holdability": 0.12, "holdability_upper": 0.125,
@@ -622,13 +639,29 @@ mod tests {
        "volume_mm3": 100.0, "thickness_mm": 3.0, "clearance_mm": 0.2},
       {"object": "arm", "type": "toggle_clamp", "fit": {"thickness": 30.0}, "params": {"jaw_t": 4.0, "depth": 20.0},
        "volume_mm3": 50.0, "grip_force_n": 30.0, "required_force_n": 14.7, "grip_torque_nm": 1.0,
-       "required_torque_nm": 0.5, "lever_arm_mm": 70.0, "clamped": false, "warnings": []}
+       "required_torque_nm": 0.5, "lever_arm_mm": 70.0, "clamped": false, "warnings": [],
+       "pose": [[1.0, 0.0, 0.0, 5.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}
     ],
     "rod": {"from": [0.0, 0.0, 0.0], "to": [0.0, 1.0, 0.0], "radius_mm": 3.0, "required_radius_mm": 2.5, "length_mm": 1.0},
     "rods": [{"from": [0.0, 0.0, 0.0], "to": [0.0, 1.0, 0.0], "radius_mm": 3.0, "required_radius_mm": 2.5, "length_mm": 1.0}],
     "volume_mm3": 150.0, "volume_measured": true, "mass_g": 0.186, "grip_margin": 2.0, "holdability": 0.12,
     "mesh_check": {"watertight": true, "printable": true, "genus": 1, "components": 1, "triangles": 100, "clear_of_shell_objects": true},
-    "valid": true, "failed_checks": []
+    "valid": true, "failed_checks": [],
+    "print": {
+      "parts": [{"name": "connector", "file": "c01/parts/connector.stl", "doc": "the body the rod joins", "material": "PLA",
+                 "volume_mm3": 140.0, "mass_g": 0.17, "triangles": 90,
+                 "support_before": {"overhang_mm2": 12.0, "bed_contact_mm2": 0.0, "height_mm": 30.0},
+                 "support_after": {"overhang_mm2": 0.0, "bed_contact_mm2": 40.0, "height_mm": 9.0},
+                 "needs_support": false, "up": [0.0, 0.0, 1.0],
+                 "transform": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 2.0], [0.0, 0.0, 0.0, 1.0]]}],
+      "print_3mf": "c01/print.3mf",
+      "bom": [{"kind": "hardware", "item": "M3 socket head screw", "qty": 1, "size": "30 mm long", "used_for": "toggle_clamp on 'arm'", "note": "pivot"}],
+      "mass_g_by_material": {"PLA": 0.17},
+      "estimate": {"slicer": "PrusaSlicer", "parts": [{"part": "connector", "supports": false, "print_time_s": 600.0,
+                   "print_time_text": "10m", "filament_mm": 100.0, "filament_g": 0.3}],
+                   "total_time_s": 600.0, "filament_g_by_material": {"PLA": 0.3}, "failures": []},
+      "warnings": []
+    }
   }, {
     "id": "c02",
     "files": {"assembly": "c02/assembly.scad", "parameters": "c02/assembly.json"},

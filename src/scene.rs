@@ -550,7 +550,7 @@ fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, warnings: &mut Ve
                     return Err(SceneError::BadTopology { object: o.name.clone(), path: path.clone(), problem });
                 }
             }
-            let ms = o.mesh_units.unwrap_or(job.file.units).to_mm() * o.mesh_scale.unwrap_or(1.0);
+            let ms = o.mesh_to_mm(job.file.units);
             let m = raw.transformed(&(pose * Matrix4::new_scaling(ms)));
             Some(m)
         }

@@ -591,6 +591,7 @@ translate = [-51, 0, 0]
         previews: false,
         progress: false,
         only_valid: false,
+        slice: false,
     };
     autoconnect::pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("{e}"));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

@@ -11,6 +11,7 @@ mod holder_library;
 mod hostile;
 mod pipeline;
 mod preview;
+mod print_ready;
 mod scad_language;
 mod solids;
 mod verdicts;

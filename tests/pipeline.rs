@@ -30,7 +30,7 @@ fn run_job_at(path: PathBuf, engine: Option<Engine>) -> (tempfile::TempDir, Path
     let job = autoconnect::job::load_job(&path).unwrap();
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
-    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine, previews: false, progress: false, only_valid: false })
+    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine, previews: false, progress: false, only_valid: false, slice: false })
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     (d, out, report)
@@ -206,7 +206,7 @@ fn the_demo_writes_a_print_ready_connector() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("demo");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_autoconnect"))
-        .args(["demo", "--out", out.to_str().unwrap()])
+        .args(["demo", "--out", out.to_str().unwrap(), "--no-slice"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -214,6 +214,12 @@ fn the_demo_writes_a_print_ready_connector() {
     assert!(check::inspect(&m).printable());
     let m3 = autoconnect::mesh::io::load(&out.join("c01/connector.3mf")).unwrap();
     assert!((m3.volume() - m.volume()).abs() / m.volume() < 1e-3);
+    // With --no-slice the parts are still written, but PrusaSlicer is not run.
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let c = &report["candidates"][0];
+    assert!(out.join(c["files"]["print_3mf"].as_str().unwrap()).is_file());
+    assert!(!c["print"]["parts"].as_array().unwrap().is_empty() && c["print"]["estimate"].is_null(), "{}", c["print"]);
+    assert!(report["timings_ms"].get("slice").is_none());
 }
 
 #[test]
@@ -246,7 +252,7 @@ shape = {{ type = "box_edge", point = [0, 60, 0], edge = [1, 0, 0], outward = [0
     std::fs::write(&job_path, job_text).unwrap();
     let job = autoconnect::job::load_job(&job_path).unwrap();
     let out = d.path().join("out");
-    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false };
+    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false, slice: false };
     pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("{e}"));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let can = autoconnect::scene::build_scene(&job).unwrap().held.mesh.unwrap();
@@ -318,7 +324,7 @@ fn the_real_mug_on_a_chair_arm_gets_distinct_verified_shells_it_lifts_out_of() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
     let t = std::time::Instant::now();
-    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false })
+    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false, slice: false })
         .unwrap_or_else(|e| panic!("{e}"));
     eprintln!("mug job, 12 generated / 3 chosen: {:?}", t.elapsed());
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
@@ -362,7 +368,7 @@ fn the_demo_assembly_text_matches_its_golden_file() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
     let job = autoconnect::examples::demo_job();
-    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine: None, previews: false, progress: false, only_valid: false }).unwrap();
+    pipeline::connect(&job, &ConnectOptions { out_dir: out.clone(), force: false, engine: None, previews: false, progress: false, only_valid: false, slice: false }).unwrap();
     let text = std::fs::read_to_string(out.join("c01/assembly.scad")).unwrap();
     let golden = common::repo().join("tests/golden/demo_c01_assembly.scad");
     if std::env::var("AUTOCONNECT_UPDATE_GOLDEN").as_deref() == Ok("1") {

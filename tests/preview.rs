@@ -231,7 +231,7 @@ fn connected() -> &'static Connected {
         let dir = tempfile::tempdir().unwrap();
         let job = autoconnect::job::parse_job(&job_text(70.0), None).unwrap();
         let out = dir.path().join("out");
-        let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: true, progress: false, only_valid: false };
+        let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: true, progress: false, only_valid: false, slice: false };
         pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("connect: {e}"));
         let report = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
         Connected { _dir: dir, out, report }
@@ -320,13 +320,34 @@ fn the_demo_writes_pictures_gallery_and_page_for_every_candidate() {
     assert!(load_png(&out.join("gallery.png")).width > picture_size().0);
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert_eq!(html.matches("<article class=\"card\"").count(), cands.len());
+    // `demo` slices every valid candidate's parts (as laid flat) with PrusaSlicer; an invalid one
+    // is not sliced.
+    if prusa_slicer_available() {
+        for c in cands {
+            let (id, print) = (c["id"].as_str().unwrap(), &c["print"]);
+            let est = &print["estimate"];
+            if c["valid"] != true {
+                assert!(est.is_null(), "{id}: an invalid candidate was sliced");
+                continue;
+            }
+            assert!(est["failures"].as_array().unwrap().is_empty(), "{id}: {est}");
+            let parts = est["parts"].as_array().unwrap();
+            assert_eq!(parts.len(), print["parts"].as_array().unwrap().len(), "{id}: every part sliced");
+            for p in parts {
+                assert!(p["print_time_s"].as_f64().unwrap() > 0.0 && p["filament_g"].as_f64().unwrap() > 0.0, "{id}: {p}");
+            }
+            let total: f64 = parts.iter().map(|p| p["print_time_s"].as_f64().unwrap()).sum();
+            assert!((est["total_time_s"].as_f64().unwrap() - total).abs() < 1e-6, "{id}");
+        }
+        assert!(html.contains("<p class=\"estimate\">PrusaSlicer: "), "no estimate on the page");
+    }
 }
 
 #[test]
 fn a_printed_object_is_drawn_in_the_shell_colour_and_not_as_a_grey_ghost() {
     let d = tempfile::tempdir().unwrap();
     let job = common::shared().join("jobs/bunny-window.toml");
-    run_cli(d.path(), &["connect", job.to_str().unwrap(), "--out", "bunny", "-q"]);
+    run_cli(d.path(), &["connect", job.to_str().unwrap(), "--out", "bunny", "-q", "--no-slice"]);
     let img = load_png(&d.path().join("bunny/c01/preview.png"));
     assert_eq!((img.width, img.height), picture_size());
     let (shell, cup, rod) = (count_hue(&img, SHELL_COLOR, None), count_hue(&img, BASE_HOLDER_COLOR, None), count_hue(&img, ROD_COLOR, None));
@@ -459,7 +480,7 @@ fn a_failing_free_form_candidate_is_shown_as_invalid_on_the_page_in_headless_chr
     );
     let job = autoconnect::job::parse_job(&text, Some(&d.path().join("job.toml"))).unwrap();
     let out = d.path().join("out");
-    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: true, progress: false, only_valid: false };
+    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: true, progress: false, only_valid: false, slice: false };
     pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("connect: {}", autoconnect::error::chain(&e)));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let cands = report["candidates"].as_array().unwrap();
@@ -514,7 +535,10 @@ fn pick_writes_the_assembly_render_watertight_as_stl_and_3mf() {
     assert_eq!(autoconnect::commands::pick(&c.out, id, &stl, false).unwrap(), 0);
     assert_eq!(autoconnect::commands::pick(&c.out, id, &tmf, false).unwrap(), 0);
 
-    let rendered = render::render_file(&c.out.join(cand["files"]["assembly"].as_str().unwrap()), &[], Engine::Embedded).unwrap();
+    // What every writer writes: the render's cleaned triangle list (f32-welded; a sliver flipped).
+    let rendered = autoconnect::mesh::clean::for_writing(
+        &render::render_file(&c.out.join(cand["files"]["assembly"].as_str().unwrap()), &[], Engine::Embedded).unwrap(),
+    );
     for path in [&stl, &tmf] {
         let m = io::load(path).unwrap();
         let rep = check::inspect(&m);

@@ -304,7 +304,7 @@ shape = {{ type = "plane", point = [0, 45, 0], normal = [0, -1, 0] }}
     std::fs::write(&job_path, job).unwrap();
     let job = autoconnect::job::load_job(&job_path).unwrap();
     let out = d.path().join("out");
-    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false };
+    let opts = ConnectOptions { out_dir: out.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false, slice: false };
     pipeline::connect(&job, &opts).unwrap_or_else(|e| panic!("{}", autoconnect::error::chain(&e)));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let c = &report["candidates"][0];

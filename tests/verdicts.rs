@@ -24,7 +24,7 @@ fn peg_job(dir: &Path, shape: &str, base: &str) -> PathBuf {
 
 fn connect(job: &Path, out: &Path) -> Result<serde_json::Value, String> {
     let job = autoconnect::job::load_job(job).map_err(|e| e.to_string())?;
-    let opts = ConnectOptions { out_dir: out.to_path_buf(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false };
+    let opts = ConnectOptions { out_dir: out.to_path_buf(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: false, slice: false };
     pipeline::connect(&job, &opts).map_err(|e| autoconnect::error::chain(&e))?;
     Ok(serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap())
 }
@@ -103,7 +103,7 @@ fn clamps_with_no_room_between_can_and_leg_are_all_reported_invalid_with_the_rea
     // --only-valid keeps none of them and lists why each was dropped.
     let only = d.path().join("only");
     let job = autoconnect::job::load_job(&common::shared().join("jobs/can-deskleg.toml")).unwrap();
-    let opts = ConnectOptions { out_dir: only.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: true };
+    let opts = ConnectOptions { out_dir: only.clone(), force: false, engine: Some(Engine::Embedded), previews: false, progress: false, only_valid: true, slice: false };
     pipeline::connect(&job, &opts).unwrap();
     let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(only.join("report.json")).unwrap()).unwrap();
     assert!(rep["candidates"].as_array().unwrap().is_empty());

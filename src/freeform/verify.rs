@@ -88,8 +88,19 @@ pub enum VerifyError {
     )]
     Overlap(ClearanceReport),
     /// The object cannot slide out along a direction it must.
-    #[error("the object cannot slide out along [{:.3}, {:.3}, {:.3}]", .0.x, .0.y, .0.z)]
-    Stuck(Vector3<f64>),
+    #[error(
+        "the object cannot slide out along [{:.3}, {:.3}, {:.3}] (direction {index} of the {count} it must leave free): part of the solid is in its way; \
+         change free_directions, put the other object on another side, or lower holdability_threshold so the shell covers less",
+        .direction.x, .direction.y, .direction.z
+    )]
+    Stuck {
+        /// The blocked direction.
+        direction: Vector3<f64>,
+        /// Its 1-based place among the free directions.
+        index: usize,
+        /// How many free directions there are.
+        count: usize,
+    },
 }
 
 /// Checks a solid against its object (world mm): the bodies do not overlap and keep half the
@@ -100,9 +111,9 @@ pub fn verify_solid(object: &Mesh, solid: &Mesh, free_directions: &[Vector3<f64>
     if !rep.ok(clearance_mm) {
         return Err(VerifyError::Overlap(rep));
     }
-    for d in free_directions {
+    for (k, d) in free_directions.iter().enumerate() {
         if !slides_out(object, solid, d, escape_distance(object, solid, d)) {
-            return Err(VerifyError::Stuck(*d));
+            return Err(VerifyError::Stuck { direction: *d, index: k + 1, count: free_directions.len() });
         }
     }
     Ok(())

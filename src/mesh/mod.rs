@@ -3,11 +3,14 @@
 //! A [`Mesh`] is `V` (#V x 3 vertex positions, millimetres unless a caller says otherwise) and
 //! `F` (#F x 3 vertex indices, counter-clockwise seen from outside). Loading and writing live in
 //! [`io`], topology checks (watertight, oriented, genus) in [`check`], the triangle tree for
-//! distances, ray casts and swept-triangle tests in [`bvh`].
+//! distances, ray casts and swept-triangle tests in [`bvh`], the triangle list every writer
+//! uses in [`clean`], the print orientation (least support) in [`orient`].
 
 pub mod bvh;
 pub mod check;
+pub mod clean;
 pub mod io;
+pub mod orient;
 pub mod union_find;
 
 use nalgebra::{Matrix4, Point3, Vector3};

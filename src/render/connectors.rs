@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// A candidate's rendered connector and its checks.
 #[derive(Clone, Debug)]
 pub struct Connector {
-    /// The fused mesh (world mm).
+    /// The fused mesh (world mm), as written: [`crate::mesh::clean::for_writing`]'s triangles.
     pub mesh: Mesh,
     /// Its topology and volume.
     pub report: MeshReport,
@@ -77,7 +77,8 @@ pub fn shell_object_checks<'a>(scene: &'a Scene, shell_sides: [Option<bool>; 2])
 /// `gripped` (objects mechanical holders grip), and writes `connector.stl` and
 /// `connector.3mf` beside it.
 pub fn make_connector(assembly: &Path, engine: Engine, checks: &[ShellObjectCheck], gripped: &[(&str, &Body)]) -> Result<Connector, ConnectorError> {
-    let mesh = render_file(assembly, &[], engine)?;
+    // The triangles the STL and 3MF writers write, so every check below is of the files.
+    let mesh = crate::mesh::clean::for_writing(&render_file(assembly, &[], engine)?);
     let report = inspect(&mesh);
     let shell_checks = checks
         .par_iter()
