@@ -50,8 +50,8 @@ fn row(stage: &str, input: &str, ms: f64, target: &str) {
     println!("{stage:<34} {input:<34} {ms:>10.1} ms   {target}");
 }
 
-/// Runs every measurement and prints the table.
-pub fn run(quick: bool) -> Result<()> {
+/// Runs every measurement (only the detection rows with `detect_only`) and prints the table.
+pub fn run(quick: bool, detect_only: bool) -> Result<()> {
     if let Some(n) = std::env::var_os(crate::freeform::bench::SCALING_CASE_ENV) {
         // A child of `scaling_rows`: one case, one result line.
         let n: usize = n.to_string_lossy().parse()?;
@@ -61,6 +61,9 @@ pub fn run(quick: bool) -> Result<()> {
     }
     let reps = if quick { 3 } else { 9 };
     println!("{:<34} {:<34} {:>13}   target", "stage", "input", "median");
+    if detect_only {
+        return detect_rows(reps, &mut |s, i, ms, t| row(s, i, ms, t));
+    }
     // Holder optimisation.
     let mut cyl_total = 0.0;
     for kind in HolderKind::ALL {

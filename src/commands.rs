@@ -258,9 +258,9 @@ pub fn pick(dir: &Path, id: &str, out: &Path, force: bool) -> Result<u8> {
     Ok(0)
 }
 
-/// `autoconnect bench`.
-pub fn bench(quick: bool) -> Result<u8> {
-    crate::bench::run(quick)?;
+/// `autoconnect bench [--quick] [--detect]`.
+pub fn bench(quick: bool, detect_only: bool) -> Result<u8> {
+    crate::bench::run(quick, detect_only)?;
     Ok(0)
 }
 

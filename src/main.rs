@@ -133,6 +133,9 @@ enum Command {
         /// Fewer repetitions.
         #[arg(long)]
         quick: bool,
+        /// Only the shape-detection rows (seconds instead of minutes).
+        #[arg(long)]
+        detect: bool,
     },
 }
 
@@ -179,7 +182,7 @@ fn main() -> ExitCode {
         Command::Preview { job, out, force } => c::preview(&job, &out, force),
         Command::Pick { dir, id, out, force } => c::pick(&dir, &id, &out, force),
         Command::Detect { mesh, units, tolerance, angle, seed, json } => c::detect(&mesh, &units, tolerance, angle, seed, json),
-        Command::Bench { quick } => c::bench(quick),
+        Command::Bench { quick, detect } => c::bench(quick, detect),
     };
     match result {
         Ok(code) => ExitCode::from(code),

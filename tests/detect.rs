@@ -271,27 +271,13 @@ fn a_tube_is_found_at_its_diameter_and_axis_under_noise() {
         let off = point - Point3::new(5.0, 3.0, -2.0);
         assert!((off - axis * off.dot(&axis)).norm() < 0.2, "sigma {sigma}: axis misplaced by {off:?}");
         assert!((90.0..=100.5).contains(&length_of(d)), "sigma {sigma}: length {:.1}", length_of(d));
-        // Both caps are planes facing along the axis: within 1 degree at 0.1 mm noise; at 0.3-0.5
-        // mm one cap's normal is measured up to 1.24 degrees off (the rim of the cap pulls the
-        // fit; `tube_caps_within_one_degree_under_heavy_noise` below is the open target).
-        let within = if sigma <= 0.1 { 1.0 } else { 2.0 };
+        // Both caps are planes facing along the axis within 1 degree (each plane is refitted on
+        // its interior, away from the rim whose smoothed normals are blurred: before that, 0.3-0.5
+        // mm noise tilted a cap by up to 1.24 degrees).
+        let within = 1.0;
         let caps = planes(&det).iter().filter(|p| angle_deg(&p.2, &axis) < within).count();
         let angles: Vec<String> = planes(&det).iter().map(|p| format!("{:.2}", angle_deg(&p.2, &axis))).collect();
         assert_eq!(caps, 2, "sigma {sigma}: {} (cap normals off the axis by {angles:?} deg)", summary(&det));
-    }
-}
-
-/// Known open defect (README, Known limitations): under 0.3-0.5 mm noise a tube cap's plane is
-/// tilted by up to 1.24 degrees by the elements along its rim.
-#[test]
-#[ignore = "known defect: cap normals tilt by up to 1.24 deg under 0.3 mm noise"]
-fn tube_caps_within_one_degree_under_heavy_noise() {
-    let axis = Vector3::new(0.3, -0.2, 1.0).normalize();
-    let clean = tube(Point3::new(5.0, 3.0, -2.0), axis, 30.0, 100.0, 1.5);
-    for sigma in [0.3, 0.5] {
-        let det = detect(&noisy(&clean, sigma, 7));
-        let caps = planes(&det).iter().filter(|p| angle_deg(&p.2, &axis) < 1.0).count();
-        assert_eq!(caps, 2, "sigma {sigma}: {}", summary(&det));
     }
 }
 
@@ -323,16 +309,17 @@ fn a_board_with_an_edge_gives_its_thickness_and_directions_under_noise() {
                 _ => None,
             })
             .collect();
-        // The long front and back edges (and the two short ones, 300 mm deep). At 0.5 mm noise one
-        // long side face (17 mm wide) is fitted 5.8 degrees off, beyond the 5 degrees faces of an
-        // edge may disagree, and its edge is missed (`every_board_edge_under_half_a_millimetre_of_noise`
-        // below is the open target); the edge found must still be right.
+        // The long front and back edges (and the two short ones, 300 mm deep), at every noise
+        // level: at 0.5 mm a long side face (17 mm wide) was fitted 5.8 degrees off before planes
+        // were refitted robustly on their interior, beyond the 5 degrees the faces of an edge may
+        // disagree, and its edge was missed.
         let long: Vec<_> = edges.iter().filter(|e| angle_deg(&e.1, &ex) < 1.0).collect();
-        if sigma <= 0.3 {
-            assert_eq!(long.len(), 2, "sigma {sigma}: {}", summary(&det));
-        } else {
-            assert!(!long.is_empty(), "sigma {sigma}: {}", summary(&det));
-        }
+        let axes = [ex, ey, ez];
+        let tilts: Vec<String> = planes(&det)
+            .iter()
+            .map(|(d, _, n)| format!("{} {:.2} deg", d.id, axes.iter().map(|a| angle_deg(n, a)).fold(f64::INFINITY, f64::min)))
+            .collect();
+        assert_eq!(long.len(), 2, "sigma {sigma}: {}; plane tilts from the board's faces: {}", summary(&det), tilts.join(", "));
         for (d, _, outward, up, t) in long {
             assert!((t - 18.0).abs() < 0.2, "sigma {sigma}: thickness {t:.3}");
             assert!(angle_deg(up, &ez) < 1.0 && angle_deg(outward, &ey) < 1.0, "sigma {sigma}: up {up:?} outward {outward:?}");
@@ -342,18 +329,6 @@ fn a_board_with_an_edge_gives_its_thickness_and_directions_under_noise() {
         }
         assert!(edges.iter().filter(|e| angle_deg(&e.1, &ey) < 1.0).count() == 2, "sigma {sigma}: {}", summary(&det));
     }
-}
-
-/// Known open defect (README, Known limitations): at 0.5 mm noise a narrow side face of a board
-/// is fitted more than 5 degrees off and its edge is missed.
-#[test]
-#[ignore = "known defect: one long board edge missed at 0.5 mm noise"]
-fn every_board_edge_under_half_a_millimetre_of_noise() {
-    let pose = tilted();
-    let ex = pose.transform_vector(&Vector3::x());
-    let det = detect(&noisy(&cuboid([300.0, 150.0, 18.0], 3.0, &pose), 0.5, 11));
-    let long = det.shapes.iter().filter(|d| matches!(&d.shape, Shape::BoxEdge { edge, .. } if angle_deg(edge, &ex) < 1.0)).count();
-    assert_eq!(long, 2, "{}", summary(&det));
 }
 
 #[test]
@@ -648,16 +623,4 @@ translate = [-51, 0, 0]
     let png = d.path().join("scene.png");
     let st = autoconnect().args(["preview", job_path.to_str().unwrap(), "--out", png.to_str().unwrap()]).status().unwrap();
     assert!(st.success() && png.is_file());
-}
-
-#[test]
-#[ignore]
-fn dump_debug_meshes() {
-    let axis = Vector3::new(0.3, -0.2, 1.0).normalize();
-    let clean = tube(Point3::new(5.0, 3.0, -2.0), axis, 30.0, 100.0, 1.5);
-    std::fs::create_dir_all("/tmp/dbg").unwrap();
-    io::save(&noisy(&clean, 0.3, 7), Path::new("/tmp/dbg/tube03.stl"), true).unwrap();
-    let clean = cuboid([300.0, 150.0, 18.0], 3.0, &tilted());
-    io::save(&noisy(&clean, 0.5, 11), Path::new("/tmp/dbg/board05.stl"), true).unwrap();
-    io::save(&noisy(&cuboid([80.0, 50.0, 30.0], 2.0, &tilted()), 0.3, 5), Path::new("/tmp/dbg/box03.stl"), true).unwrap();
 }

@@ -380,8 +380,19 @@ pub fn detect_shapes(mesh: &Mesh, opts: &DetectOptions) -> Result<Detection, Det
         Verdict::Keep
     };
     lap("normals");
-    let (found, refused) = ransac::extract(&s, &normals, &params, &judge);
+    let (mut found, refused) = ransac::extract(&s, &normals, &params, &judge);
     lap("ransac");
+    // On a smoothed (noisy) surface each plane is refitted away from its blurred edges.
+    if smoothing > 0.0 {
+        for f in &mut found {
+            if matches!(f.primitive, Primitive::Plane { .. }) {
+                if let Some(p) = plane_fit::refit_interior(&s, &f.inliers, smoothing, epsilon, &f.primitive) {
+                    f.primitive = p;
+                }
+            }
+        }
+    }
+    lap("interior refits");
     let probes = clearance::probe_points(&s, s.median_edge.max(s.diagonal / 300.0));
     let margin = (2.0 * epsilon).max(0.5);
     let region_band = (3.0 * epsilon).max(0.5);
