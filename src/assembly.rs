@@ -360,7 +360,7 @@ pub fn write_candidate(dir: &Path, id: &str, library: &str, scene: &Scene, sides
         let who = side_word(i);
         let object = objects[i].name.clone();
         match sides[i] {
-            SideDesign::Mechanical { design, pose } => {
+            SideDesign::Mechanical { design, pose, .. } => {
                 asides.push(AssemblySide::Mechanical { design: design.clone(), pose: *pose, object });
             }
             SideDesign::Shell(s) => {

@@ -17,6 +17,7 @@
 // The stages, in pipeline order.
 pub mod job;
 pub mod scene;
+pub mod detect;
 pub mod holders;
 pub mod freeform;
 pub mod rod;

@@ -167,6 +167,7 @@ pub fn connect(job: &Job, opts: &ConnectOptions) -> Result<ConnectOutcome, Pipel
     let mut stages = Stages { progress: crate::progress::Progress::new(opts.progress), timings: Vec::new() };
     let mut warnings = Vec::new();
     let scene = stages.run("scene", "placing objects", |_| scene::build_scene(job))?;
+    warnings.extend(scene.warnings.iter().cloned());
     let job_name = scene.settings.job_name.clone();
     let designs = stages
         .run("holders", "designing holders", |progress| sides::design_sides(&scene, &mut warnings, progress))

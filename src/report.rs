@@ -159,6 +159,10 @@ pub struct ObjectEntry {
     pub center_of_mass: [f64; 3],
     /// Mesh bounding box in world mm: [min, max].
     pub bbox_mm: Option<[[f64; 3]; 2]>,
+    /// Standard shapes found on the mesh (when detection ran), largest first; candidates'
+    /// mechanical holders name the one they grip in `area`. Absent when detection did not run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub detected_shapes: Vec<crate::detect::describe::ShapeEntry>,
 }
 
 /// The files of one candidate, relative to the report.
@@ -312,6 +316,10 @@ pub struct MechanicalReport {
     /// l: distance from the held centre of mass to the holder's rotation axis (mm).
     #[serde(default)]
     pub lever_arm_mm: f64,
+    /// The detected shape it grips (an `id` of the object's `detected_shapes`); absent on a
+    /// labelled shape.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<String>,
     /// The target lay outside the grip table and was clamped.
     pub clamped: bool,
     /// Notes (clamping).
@@ -459,7 +467,8 @@ impl CandidateEntry {
 pub fn holder_report(object: &PlacedObject, side: usize, design: &SideDesign, files: &CandidateFiles) -> HolderReport {
     let name = object.name.clone();
     match design {
-        SideDesign::Mechanical { design: d, pose } => HolderReport::Mechanical(MechanicalReport {
+        SideDesign::Mechanical { design: d, area, pose, .. } => HolderReport::Mechanical(MechanicalReport {
+            area: area.clone(),
             object: name,
             kind: d.kind,
             fit: NamedValues(d.fit.clone()),
@@ -595,6 +604,7 @@ pub fn object_entry(o: &PlacedObject) -> ObjectEntry {
             let b = m.bbox();
             [b.min.coords.into(), b.max.coords.into()]
         }),
+        detected_shapes: o.detection.as_ref().map(|d| crate::detect::describe::entries(d, &o.allowed_kinds())).unwrap_or_default(),
     }
 }
 
@@ -658,7 +668,7 @@ mod tests {
     "holders": [{"object": "bunny", "type": "printed", "volume_mm3": 10.0},
                 {"object": "window", "type": "suction_cup", "fit": {}, "params": {"cup_d": 40.0}, "volume_mm3": 5.0,
                  "grip_force_n": 30.0, "required_force_n": 14.7, "grip_torque_nm": 1.0, "required_torque_nm": 0.5,
-                 "lever_arm_mm": 12.5, "clamped": true, "warnings": ["clamped"]}],
+                 "lever_arm_mm": 12.5, "area": "d2", "clamped": true, "warnings": ["clamped"]}],
     "rod": {"from": [0.0, 0.0, 0.0], "to": [0.0, 1.0, 0.0], "radius_mm": 3.0, "required_radius_mm": 2.5, "length_mm": 1.0},
     "rods": [],
     "volume_mm3": 15.0, "volume_measured": false, "mass_g": 0.0186, "grip_margin": null, "holdability": null, "mesh_check": null,

@@ -5,12 +5,21 @@
 //! orthonormal frames; the centre of mass resolved; every option converted to mm and typed
 //! ([`Settings`], [`HolderChoice`], [`ShellSettings`]). It refuses objects that intersect.
 //!
+//! An object's *attachment areas* ([`PlacedObject::areas`]) are where a mechanical holder may
+//! grip it: its labelled shape, or the standard shapes found on its mesh ([`crate::detect`])
+//! when the job says `shape = "detect"`, or says nothing (`holder = "auto"`, a mesh, no shape,
+//! not printed). When detection finds nothing a holder fits, an explicit `"detect"` is an error
+//! naming what came closest; the implicit case falls back to a free-form shell with a warning
+//! ([`Scene::warnings`]).
+//!
 //! The raw job stops here: every later stage takes the [`Scene`] (all mm, validated) as its
 //! one input.
 
 use crate::freeform::{split::SplitPlane, FreeFormOptions, HullMode, Uncoverable};
 use crate::holders::HolderKind;
-use crate::job::{ConvexHullSetting, Job, ObjectSection, Role, ShapeSpec, UncoverableSpec};
+use crate::detect::area::AttachmentArea;
+use crate::detect::{self, DetectOptions, Detection};
+use crate::job::{ConvexHullSetting, DetectSpec, Job, ObjectSection, Role, ShapeRequest, ShapeSpec, UncoverableSpec};
 use crate::geom::perpendicular_pair;
 use crate::mesh::{check, io, Mesh};
 use nalgebra::{Matrix4, Point3, Rotation3, Vector3};
@@ -36,6 +45,16 @@ pub enum SceneError {
         path: PathBuf,
         /// What is wrong.
         problem: String,
+    },
+    /// `shape = "detect"` found nothing a holder fits (or could not run).
+    #[error("object '{object}': {path}: shape = \"detect\": {detail}")]
+    Detect {
+        /// Object name.
+        object: String,
+        /// Mesh file.
+        path: PathBuf,
+        /// What was found, what came closest and what to change.
+        detail: String,
     },
     /// The two objects overlap.
     #[error("{job}: objects '{a}' and '{b}' intersect (by about {depth_mm:.1} mm); move them apart with translate")]
@@ -234,8 +253,13 @@ pub struct PlacedObject {
     pub mesh: Option<Mesh>,
     /// Mesh file, if any.
     pub mesh_path: Option<PathBuf>,
-    /// The labelled shape in mm, if any.
+    /// The labelled shape in mm, if any (detected shapes are in `areas` only).
     pub shape: Option<Shape>,
+    /// Where a mechanical holder may grip: the labelled shape, or the detected shapes a holder
+    /// fits (largest first); empty for free-form and printed objects.
+    pub areas: Vec<AttachmentArea>,
+    /// What detection found on the mesh, when it ran.
+    pub detection: Option<Detection>,
     /// Mass in kg (held only).
     pub mass_kg: f64,
     /// World centre of mass (mm).
@@ -357,9 +381,18 @@ impl PlacedObject {
         }
     }
 
-    /// True when the object gets a free-form shell (no shape, or `holder = "free_form"`).
+    /// True when the object gets a free-form shell (`holder = "free_form"`, or `"auto"` with no
+    /// attachment area: no shape, and detection found none).
     pub fn is_free_form(&self) -> bool {
-        !self.printed && (self.holder == HolderChoice::FreeForm || (self.shape.is_none() && self.holder == HolderChoice::Auto))
+        !self.printed && (self.holder == HolderChoice::FreeForm || (self.areas.is_empty() && self.holder == HolderChoice::Auto))
+    }
+
+    /// The holder kinds this object may use: the one its job names, else all.
+    pub fn allowed_kinds(&self) -> Vec<HolderKind> {
+        match self.holder {
+            HolderChoice::Mechanical(k) => vec![k],
+            _ => HolderKind::ALL.to_vec(),
+        }
     }
 }
 
@@ -374,6 +407,8 @@ pub struct Scene {
     pub gravity: Vector3<f64>,
     /// Job-wide settings.
     pub settings: Settings,
+    /// Notes for the report (a detection that fell back to a free-form shell, ...).
+    pub warnings: Vec<String>,
 }
 
 /// OpenSCAD's `rotate([x, y, z])`: Rz * Ry * Rx, angles in degrees.
@@ -458,7 +493,51 @@ fn shell_settings(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, mesh_tri
 /// The method's normalised holdability threshold when the job gives none.
 pub const DEFAULT_HOLDABILITY_THRESHOLD: f64 = 0.1;
 
-fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>) -> Result<PlacedObject, SceneError> {
+/// What detection to run for `o`: `(options, explicit)`; `None` when the object has a labelled
+/// shape, is printed or free-form, or has no mesh.
+fn detection_request(o: &ObjectSection) -> Option<(DetectSpec, bool)> {
+    match &o.shape {
+        Some(ShapeRequest::Detect(d)) => Some((d.clone(), true)),
+        None if o.mesh.is_some() && !o.printed && o.holder == "auto" => Some((DetectSpec::default(), false)),
+        _ => None,
+    }
+}
+
+/// Runs detection on the posed mesh and keeps the shapes a holder fits: `(areas, detection,
+/// why none)`; `why none` says what was found or came closest when no area is usable.
+fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64) -> (Vec<AttachmentArea>, Option<Detection>, Option<String>) {
+    let opts = DetectOptions { tolerance_mm: spec.tolerance_mm, angle_deg: spec.angle_deg.unwrap_or(detect::DEFAULT_ANGLE_DEG), seed };
+    let det = match detect::detect_shapes(mesh, &opts) {
+        Ok(d) => d,
+        Err(e) => return (Vec::new(), None, Some(e.to_string())),
+    };
+    let mut areas = Vec::new();
+    let mut reasons = Vec::new();
+    for d in &det.shapes {
+        match AttachmentArea::detected(d) {
+            Some(a) => {
+                let (ok, why) = a.fitting(kinds);
+                if ok.is_empty() {
+                    reasons.extend(why);
+                } else {
+                    areas.push(a);
+                }
+            }
+            None => reasons.push(format!("the object's own surface is in the way of a holder all along {}", d.id)),
+        }
+    }
+    let why = if !areas.is_empty() {
+        None
+    } else if det.shapes.is_empty() {
+        Some(det.nothing_found())
+    } else {
+        let found: Vec<String> = det.shapes.iter().map(detect::describe::label).collect();
+        Some(format!("found {} ({}), but no holder fits any: {}", found.len(), found.join(", "), reasons.join("; ")))
+    };
+    (areas, Some(det), why)
+}
+
+fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, warnings: &mut Vec<String>) -> Result<PlacedObject, SceneError> {
     let s = job.file.units.to_mm();
     let pose = Matrix4::new_translation(&v3(o.translate, s)) * euler_xyz_deg(o.rotate_deg);
     let mesh = match &o.mesh {
@@ -476,7 +555,30 @@ fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>) -> Result<PlacedO
             Some(m)
         }
     };
-    let shape = o.shape.as_ref().map(|sp| shape_to_world(sp, s));
+    let shape = o.labelled_shape().map(|sp| shape_to_world(sp, s));
+    let holder = HolderChoice::from_job(&o.holder);
+    let mut areas: Vec<AttachmentArea> = shape.iter().cloned().map(AttachmentArea::labelled).collect();
+    let mut detection = None;
+    if let (Some((spec, explicit)), Some(m)) = (detection_request(o), &mesh) {
+        let kinds = match holder {
+            HolderChoice::Mechanical(k) => vec![k],
+            _ => HolderKind::ALL.to_vec(),
+        };
+        let (found, det, why) = detect_areas(m, &spec, &kinds, job.file.output.seed);
+        detection = det;
+        areas = found;
+        if let Some(why) = why {
+            let path = o.mesh.clone().unwrap_or_default();
+            if explicit {
+                return Err(SceneError::Detect { object: o.name.clone(), path, detail: why });
+            }
+            warnings.push(format!(
+                "object '{}': {}: no standard shape for a mechanical holder ({why}); it gets a free-form shell (write holder = \"free_form\" to skip detection, or shape = {{ ... }} to label the area)",
+                o.name,
+                path.display()
+            ));
+        }
+    }
     let center_of_mass = match (o.center_of_mass, &mesh, &shape) {
         (Some(c), _, _) => Point3::from(v3(c, s)),
         (None, Some(m), _) => m.volume_centroid(),
@@ -490,9 +592,11 @@ fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>) -> Result<PlacedO
         mesh,
         mesh_path: o.mesh.clone(),
         shape,
+        areas,
+        detection,
         mass_kg: o.mass_kg.unwrap_or(0.0),
         center_of_mass,
-        holder: HolderChoice::from_job(&o.holder),
+        holder,
         printed: o.printed,
         shell,
         pose,
@@ -502,9 +606,10 @@ fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>) -> Result<PlacedO
 /// Loads and places both objects and checks that they do not intersect.
 pub fn build_scene(job: &Job) -> Result<Scene, SceneError> {
     let g = v3(job.file.gravity, 1.0).normalize();
-    let held = place(job, job.held(), &g)?;
-    let base = place(job, job.base(), &g)?;
-    let scene = Scene { held, base, gravity: g, settings: Settings::from_job(job) };
+    let mut warnings = Vec::new();
+    let held = place(job, job.held(), &g, &mut warnings)?;
+    let base = place(job, job.base(), &g, &mut warnings)?;
+    let scene = Scene { held, base, gravity: g, settings: Settings::from_job(job), warnings };
     if let Some(depth) = penetration_depth(&scene.held, &scene.base) {
         return Err(SceneError::Intersecting {
             job: job.display_name(),

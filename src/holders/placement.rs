@@ -222,7 +222,7 @@ pub fn place_pair(root: &Path, scene: &Scene, sides: [SideDesign; 2], bodies: &[
     let mut anchors = [None, None];
     let mut holder_meshes: [Option<Mesh>; 2] = [None, None];
     for i in 0..2 {
-        if let SideDesign::Mechanical { design, pose } = &sides[i] {
+        if let SideDesign::Mechanical { design, pose, .. } = &sides[i] {
             anchors[i] = Some(anchor_world(&lib, design, pose)?);
             holder_meshes[i] = Some(placed_mesh(root, design, pose)?);
         }
@@ -230,13 +230,13 @@ pub fn place_pair(root: &Path, scene: &Scene, sides: [SideDesign; 2], bodies: &[
     let mut failures = Vec::new();
     let mut notes = Vec::new();
     if let (
-        [SideDesign::Mechanical { .. }, SideDesign::Mechanical { design: d1, pose: p1 }],
+        [SideDesign::Mechanical { .. }, SideDesign::Mechanical { design: d1, pose: p1, shape: s1, area: area1 }],
         [Some(a0), Some(a1)],
         [Some(m0), Some(m1)],
     ) = (&sides, anchors, &holder_meshes)
     {
         if holders_clash([m0, m1], [a0, a1]) {
-            let shape = objects[1].shape.as_ref().expect("a mechanical side has a shape");
+            let shape = s1;
             let mut tried = Vec::new();
             // The smallest slide along the surface that clears the held holder, keeps the base
             // holder on its mesh and off the held object.
@@ -288,7 +288,15 @@ pub fn place_pair(root: &Path, scene: &Scene, sides: [SideDesign; 2], bodies: &[
                     let design = d1.clone();
                     anchors[1] = Some(anchor_world(&lib, &design, &pose)?);
                     holder_meshes[1] = Some(mesh);
-                    sides[1] = SideDesign::Mechanical { design, pose };
+                    // The shape's point follows the holder (a slide along the surface).
+                    let moved = Vector3::new(pose[(0, 3)] - p1[(0, 3)], pose[(1, 3)] - p1[(1, 3)], pose[(2, 3)] - p1[(2, 3)]);
+                    let mut shape = shape.clone();
+                    match &mut shape {
+                        Shape::Cylinder { point, .. } | Shape::RectPrism { point, .. } | Shape::BoxEdge { point, .. } | Shape::Plane { point, .. } => {
+                            *point += moved
+                        }
+                    }
+                    sides[1] = SideDesign::Mechanical { design, pose, shape, area: area1.clone() };
                 }
                 None => failures.push(CheckFailure::Placement(format!(
                     "the holders on '{}' and '{}' overlap, and the {} on '{}' cannot slide along its {} to make room ({})",
@@ -303,9 +311,8 @@ pub fn place_pair(root: &Path, scene: &Scene, sides: [SideDesign; 2], bodies: &[
         }
     }
     for i in 0..2 {
-        let (SideDesign::Mechanical { pose, .. }, Some(mesh)) = (&sides[i], &holder_meshes[i]) else { continue };
+        let (SideDesign::Mechanical { pose, shape, .. }, Some(mesh)) = (&sides[i], &holder_meshes[i]) else { continue };
         let o = objects[i];
-        let shape = o.shape.as_ref().expect("a mechanical side has a shape");
         if let Some(m) = &o.mesh {
             let slide = checks::slide_direction(shape, &Vector3::new(pose[(0, 0)], pose[(1, 0)], pose[(2, 0)]));
             if let Err(problem) = fit::check(m, shape, &footprint(mesh, pose, &slide)) {

@@ -1,15 +1,17 @@
 //! The holders stage: the design options of each side of the connector (holder A on the held
 //! object, holder B on the base) and the pairs of options shown as candidates.
 //!
-//! A side is held by an optimised mechanical holder on its labelled shape, by a free-form shell
+//! A side is held by an optimised mechanical holder on one of its attachment areas (the
+//! labelled shape, or each shape detected on its mesh, [`crate::detect`]), by a free-form shell
 //! grown on its mesh ([`crate::freeform::solids`]), or is itself printed and fused to the rod.
 
 use super::optimize::{self, HolderDesign, Load, OptimizeError};
 use super::placement::{holder_frame, lever_arm_mm};
 use super::{table, HolderKind};
 use crate::freeform::solids::{shell_solids, ShellSolid, ShellSolidsError};
+use crate::detect::area::AttachmentArea;
 use crate::mesh::Mesh;
-use crate::scene::{HolderChoice, PlacedObject, Scene};
+use crate::scene::{PlacedObject, Scene, Shape};
 use nalgebra::{Matrix4, Point3};
 use rayon::prelude::*;
 
@@ -23,6 +25,11 @@ pub enum SideDesign {
         design: HolderDesign,
         /// Holder frame to world.
         pose: Matrix4<f64>,
+        /// The shape it grips, its point where the holder sits (world mm).
+        shape: Shape,
+        /// The detected shape it grips (`d1`, ... in the object's `detected_shapes`); `None`
+        /// on a labelled shape.
+        area: Option<String>,
     },
     /// A verified free-form shell.
     Shell(Box<ShellSolid>),
@@ -98,50 +105,62 @@ pub enum SideError {
 /// compared with the mesh at its point, before any holder is designed.
 const LABEL_PROBE_HALF_MM: f64 = 10.0;
 
-/// Holder kinds to try for an object: the one named, or every kind that fits its shape.
-fn kinds_for(o: &PlacedObject) -> Vec<HolderKind> {
-    let Some(shape) = &o.shape else { return vec![] };
-    match o.holder {
-        HolderChoice::Mechanical(k) => vec![k],
-        _ => HolderKind::ALL.into_iter().filter(|&k| super::applies_to(k, shape.type_name())).collect(),
-    }
+/// Holder kinds to try on `shape` of `o`: the one named, or every kind that fits the shape.
+fn kinds_for(o: &PlacedObject, shape: &Shape) -> Vec<HolderKind> {
+    o.allowed_kinds().into_iter().filter(|&k| super::applies_to(k, shape.type_name())).collect()
 }
 
-/// Optimises every applicable mechanical holder for `o`, whose anchor must face `toward`;
-/// smallest volume first. Holders that cannot carry the load are skipped with a warning.
-pub fn mechanical_designs(scene: &Scene, o: &PlacedObject, toward: &Point3<f64>, warnings: &mut Vec<String>) -> Result<Vec<SideDesign>, SideError> {
-    let shape = o.shape.as_ref().expect("mechanical holders need a shape");
-    let kinds = kinds_for(o);
-    // The label must match the mesh where the holders will sit.
-    if let (Some(mesh), Some(&kind)) = (&o.mesh, kinds.first()) {
-        let (pose, _) = holder_frame(kind, shape, toward);
-        let centre = Point3::new(pose[(0, 3)], pose[(1, 3)], pose[(2, 3)]);
-        super::fit::check(mesh, shape, &super::fit::Footprint { centre, half_size_mm: LABEL_PROBE_HALF_MM })
-            .map_err(|source| SideError::Mislabelled { object: o.name.clone(), source })?;
-    }
-    let results: Vec<(HolderKind, Result<(HolderDesign, Matrix4<f64>), OptimizeError>)> = kinds
-        .into_par_iter()
-        .map(|kind| {
-            let (pose, dims) = holder_frame(kind, shape, toward);
-            let fit: Vec<f64> = table::spec(kind)
-                .fit
-                .iter()
-                .map(|f| dims.iter().find(|(n, _)| *n == super::shape_field_str(f.from)).map_or(f64::NAN, |d| d.1))
-                .collect();
-            let lever_mm = lever_arm_mm(kind, &pose, &scene.held.center_of_mass);
-            let load = Load { mass_kg: scene.held.mass_kg, safety_factor: scene.settings.safety_factor, lever_mm };
-            (kind, optimize::optimise(kind, &fit, &load, scene.settings.seed).map(|d| (d, pose)))
-        })
+/// One holder of `kind` optimised on `area` of `o`, its anchor facing `toward`: the design, its
+/// pose and the shape with its point where the holder sits. A detected area caps the holder's
+/// length at the stretch it offers and slides the holder towards `toward` within it.
+fn design_on_area(scene: &Scene, area: &AttachmentArea, kind: HolderKind, toward: &Point3<f64>) -> Result<(HolderDesign, Matrix4<f64>, Shape), String> {
+    let plan = area.plan(kind, toward)?;
+    let shape = area.shape_at(&plan.aim);
+    let (pose, dims) = holder_frame(kind, &shape, &plan.aim);
+    let fit: Vec<f64> = table::spec(kind)
+        .fit
+        .iter()
+        .map(|f| dims.iter().find(|(n, _)| *n == super::shape_field_str(f.from)).map_or(f64::NAN, |d| d.1))
         .collect();
+    let lever_mm = lever_arm_mm(kind, &pose, &scene.held.center_of_mass);
+    let load = Load { mass_kg: scene.held.mass_kg, safety_factor: scene.settings.safety_factor, lever_mm };
+    let design = optimize::optimise_capped(kind, &fit, &load, scene.settings.seed, &plan.caps).map_err(|e: OptimizeError| e.to_string())?;
+    // A holder shorter than its area slides towards the other side, along the axis only (its
+    // lever arm about that axis does not change).
+    let aim = area.settle(&design, toward);
+    let shape = area.shape_at(&aim);
+    let pose = holder_frame(kind, &shape, &aim).0;
+    Ok((design, pose, shape))
+}
+
+/// Optimises every applicable mechanical holder on every attachment area of `o`, whose anchor
+/// must face `toward`; smallest volume first. Holders that cannot carry the load, or do not fit
+/// an area, are skipped with a warning.
+pub fn mechanical_designs(scene: &Scene, o: &PlacedObject, toward: &Point3<f64>, warnings: &mut Vec<String>) -> Result<Vec<SideDesign>, SideError> {
+    // A label must match the mesh where the holders will sit (detected shapes come from it).
+    if let (Some(shape), Some(mesh)) = (&o.shape, &o.mesh) {
+        if let Some(&kind) = kinds_for(o, shape).first() {
+            let (pose, _) = holder_frame(kind, shape, toward);
+            let centre = Point3::new(pose[(0, 3)], pose[(1, 3)], pose[(2, 3)]);
+            super::fit::check(mesh, shape, &super::fit::Footprint { centre, half_size_mm: LABEL_PROBE_HALF_MM })
+                .map_err(|source| SideError::Mislabelled { object: o.name.clone(), source })?;
+        }
+    }
+    let jobs: Vec<(&AttachmentArea, HolderKind)> = o.areas.iter().flat_map(|a| kinds_for(o, &a.shape).into_iter().map(move |k| (a, k))).collect();
+    let results: Vec<(HolderKind, &AttachmentArea, Result<(HolderDesign, Matrix4<f64>, Shape), String>)> =
+        jobs.into_par_iter().map(|(area, kind)| (kind, area, design_on_area(scene, area, kind, toward))).collect();
+    let several = o.areas.len() > 1;
     let mut out = Vec::new();
     let mut reasons = Vec::new();
-    for (kind, r) in results {
+    for (kind, area, r) in results {
+        let on = if several { format!(" on area {}", area.id) } else { String::new() };
         match r {
-            Ok((design, pose)) => {
-                warnings.extend(design.warnings.iter().map(|w| format!("object '{}': {w}", o.name)));
-                out.push(SideDesign::Mechanical { design, pose });
+            Ok((design, pose, shape)) => {
+                warnings.extend(design.warnings.iter().map(|w| format!("object '{}'{on}: {w}", o.name)));
+                let area = (area.id != AttachmentArea::LABELLED_ID).then(|| area.id.clone());
+                out.push(SideDesign::Mechanical { design, pose, shape, area });
             }
-            Err(e) => reasons.push(format!("{}: {e}", kind.name())),
+            Err(e) => reasons.push(format!("{}{on}: {e}", kind.name())),
         }
     }
     if out.is_empty() {
