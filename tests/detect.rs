@@ -605,6 +605,19 @@ translate = [-51, 0, 0]
             }
         }
     }
+    // A warning that names a candidate and a moved holder names the candidate as ranked: that
+    // candidate has that holder on that object (warnings were once labelled before ranking).
+    for w in report["warnings"].as_array().unwrap().iter().filter_map(|w| w.as_str()) {
+        let Some((id, rest)) = w.split_once(": ") else { continue };
+        let Some(moved) = rest.split("; the ").nth(1).and_then(|m| m.split(" was moved").next()) else { continue };
+        let Some((holder, object)) = moved.split_once(" on '") else { continue };
+        let object = object.trim_end_matches('\'');
+        let c = cands.iter().find(|c| c["id"] == id).unwrap_or_else(|| panic!("{w}: no candidate {id}"));
+        assert!(
+            c["holders"].as_array().unwrap().iter().any(|h| h["type"] == holder && h["object"] == object),
+            "{w}: {id} has no {holder} on '{object}'"
+        );
+    }
     // The placement preview draws the detected shapes, labelled.
     let scene = autoconnect::scene::build_scene(&job).unwrap();
     let pic = autoconnect::pictures::job_scene(&scene);
