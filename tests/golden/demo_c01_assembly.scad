@@ -18,8 +18,8 @@ b_pipe_d = 35; // [10:0.1:150]
 b_strap_w = 23.375406; // [8:1:30]
 
 /* [Rod] */
-// Rod radius (mm); the load needs at least 3.884589 mm
-rod_r = 3.884589; // [2:0.1:20]
+// Rod radius (mm); the load needs at least 3.88459 mm
+rod_r = 3.88459; // [2:0.1:20]
 // Round parts: number of fragments
 fragments = 48; // [12:4:128]
 
