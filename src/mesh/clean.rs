@@ -33,6 +33,12 @@ pub struct CleanStats {
     pub duplicate_triangles: usize,
 }
 
+/// Edges shorter than this (mm) are collapsed before writing: a micrometre, far below what a
+/// printer resolves. A needle triangle with a shorter edge beside two long ones (a boolean's
+/// sliver: 28.7 mm x 0.1 um seen on a fused bunny) has a normal that readers computing in f32
+/// (admesh, slicers) get a few degrees off ours, so admesh "fixes" it and the checkers disagree.
+pub const MIN_WRITTEN_EDGE_MM: f64 = 1e-3;
+
 /// The mesh as it will be written: `f32` positions, welded, no collapsed, zero-area or duplicated
 /// triangles, unused vertices dropped. See the module docs.
 pub fn for_writing(mesh: &Mesh) -> Mesh {
@@ -42,10 +48,11 @@ pub fn for_writing(mesh: &Mesh) -> Mesh {
 /// As [`for_writing`], also saying what was changed.
 pub fn for_writing_with_stats(mesh: &Mesh) -> (Mesh, CleanStats) {
     let mut stats = CleanStats::default();
-    // 0. Edges shorter than what f32 resolves at this size: collapse them first, along the edge
-    // (so the surface stays closed), rather than letting rounding merge unrelated vertices.
+    // 0. Edges shorter than what f32 resolves at this size, or than a micrometre: collapse them
+    // first, along the edge (so the surface stays closed), rather than letting rounding merge
+    // unrelated vertices or leaving needles whose normals other readers compute differently.
     let max_abs = mesh.vertices.iter().flat_map(|p| [p.x.abs(), p.y.abs(), p.z.abs()]).fold(0.0, f64::max);
-    let eps = (16.0 * f32::EPSILON as f64 * max_abs).max(1e-6);
+    let eps = (16.0 * f32::EPSILON as f64 * max_abs).max(MIN_WRITTEN_EDGE_MM);
     let (collapsed_mesh, n) = collapse_short_edges(mesh, eps);
     stats.collapsed_edges = n;
     let mesh = &collapsed_mesh;
@@ -383,6 +390,34 @@ mod tests {
         let r = inspect(&c);
         assert!(r.printable(), "{r:?}");
         assert_eq!((r.triangles, r.degenerate_triangles), (12, 0));
+    }
+
+    #[test]
+    fn a_needle_beside_long_edges_is_collapsed_before_writing() {
+        // A 30 mm cube whose top edge (4, 5) gets a vertex 0.1 um from corner 5: distinct even in
+        // f32, but the needles it makes (30 mm x 0.1 um) have f32 normals a few degrees off, as
+        // admesh reports ("normals fixed"). The edge is collapsed along the surface.
+        let mut m = unit_cube().transformed(&nalgebra::Matrix4::new_scaling(30.0));
+        let near = m.vertices[5] - nalgebra::Vector3::new(1e-4, 0.0, 0.0);
+        m.vertices.push(near);
+        let x = 8u32;
+        m.triangles = m
+            .triangles
+            .iter()
+            .flat_map(|t| match t {
+                [4, 5, 6] => vec![[4, x, 6], [x, 5, 6]],
+                [1, 5, 4] => vec![[1, 5, x], [1, x, 4]],
+                t => vec![*t],
+            })
+            .collect();
+        assert!(inspect(&m).printable());
+        let (c, s) = for_writing_with_stats(&m);
+        assert_eq!(s.collapsed_edges, 1, "{s:?}");
+        let r = inspect(&c);
+        assert!(r.printable(), "{r:?}");
+        assert_eq!((r.triangles, r.degenerate_triangles), (12, 0));
+        // The corner moved 0.05 um (to the edge midpoint): the volume by at most 900 mm^2 x that.
+        assert!((r.volume - 27_000.0).abs() < 0.05, "{}", r.volume);
     }
 
     #[test]
