@@ -343,6 +343,25 @@ mod tests {
     use crate::mesh::check::inspect;
     use crate::mesh::tests::unit_cube;
 
+    /// A cube of side `side` (mm) whose edge 4-5 (shared by the top face [4,5,6] and the y=0
+    /// face [1,5,4]) is split at a vertex `gap` mm from corner 5, in both faces.
+    fn cube_with_a_vertex_near_corner_5(side: f64, gap: f64) -> Mesh {
+        let mut m = unit_cube().transformed(&nalgebra::Matrix4::new_scaling(side));
+        let near = m.vertices[5] - nalgebra::Vector3::new(gap, 0.0, 0.0);
+        m.vertices.push(near);
+        let x = 8u32;
+        m.triangles = m
+            .triangles
+            .iter()
+            .flat_map(|t| match t {
+                [4, 5, 6] => vec![[4, x, 6], [x, 5, 6]],
+                [1, 5, 4] => vec![[1, 5, x], [1, x, 4]],
+                t => vec![*t],
+            })
+            .collect();
+        m
+    }
+
     #[test]
     fn a_triangle_soup_is_welded_by_position() {
         let cube = unit_cube();
@@ -369,20 +388,7 @@ mod tests {
     fn vertices_that_meet_in_f32_are_merged_along_their_edge() {
         // Split the cube's top face edge (4, 5) at a vertex 1e-9 mm from corner 5: distinct in
         // f64, the same point in f32. The triangle using both becomes a collapsed sliver.
-        let mut m = unit_cube();
-        let near = m.vertices[5] - nalgebra::Vector3::new(1e-9, 0.0, 0.0);
-        m.vertices.push(near);
-        let x = 8u32;
-        // Top face [4,5,6] and y=0 face [1,5,4] share edge 4-5; put x on it in both.
-        m.triangles = m
-            .triangles
-            .iter()
-            .flat_map(|t| match t {
-                [4, 5, 6] => vec![[4, x, 6], [x, 5, 6]],
-                [1, 5, 4] => vec![[1, 5, x], [1, x, 4]],
-                t => vec![*t],
-            })
-            .collect();
+        let m = cube_with_a_vertex_near_corner_5(1.0, 1e-9);
         assert!(inspect(&m).printable());
         let (c, s) = for_writing_with_stats(&m);
         // The 1e-9 mm edge is collapsed along the surface before rounding.
@@ -397,19 +403,7 @@ mod tests {
         // A 30 mm cube whose top edge (4, 5) gets a vertex 0.1 um from corner 5: distinct even in
         // f32, but the needles it makes (30 mm x 0.1 um) have f32 normals a few degrees off, as
         // admesh reports ("normals fixed"). The edge is collapsed along the surface.
-        let mut m = unit_cube().transformed(&nalgebra::Matrix4::new_scaling(30.0));
-        let near = m.vertices[5] - nalgebra::Vector3::new(1e-4, 0.0, 0.0);
-        m.vertices.push(near);
-        let x = 8u32;
-        m.triangles = m
-            .triangles
-            .iter()
-            .flat_map(|t| match t {
-                [4, 5, 6] => vec![[4, x, 6], [x, 5, 6]],
-                [1, 5, 4] => vec![[1, 5, x], [1, x, 4]],
-                t => vec![*t],
-            })
-            .collect();
+        let m = cube_with_a_vertex_near_corner_5(30.0, 1e-4);
         assert!(inspect(&m).printable());
         let (c, s) = for_writing_with_stats(&m);
         assert_eq!(s.collapsed_edges, 1, "{s:?}");
