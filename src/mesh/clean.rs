@@ -96,8 +96,24 @@ pub fn for_writing_with_stats(mesh: &Mesh) -> (Mesh, CleanStats) {
 
 /// Collapses edges shorter than `eps` (mm) into their midpoint, shortest first, when that keeps
 /// the surface a closed 2-manifold (the link condition: the edge's two ends share no neighbour
-/// but the two corners opposite it). Returns the mesh and how many edges were collapsed.
+/// but the two corners opposite it), until none is left that can go (a collapse can bring a
+/// neighbour within `eps`; cleaning must give the same mesh when run again). Returns the mesh
+/// and how many edges were collapsed.
 pub fn collapse_short_edges(mesh: &Mesh, eps: f64) -> (Mesh, usize) {
+    let (mut m, mut done) = collapse_short_edges_once(mesh, eps);
+    let mut last = done;
+    // Each pass removes at least one vertex, so this ends; a few passes settle real meshes.
+    while last > 0 {
+        let (next, n) = collapse_short_edges_once(&m, eps);
+        m = next;
+        last = n;
+        done += n;
+    }
+    (m, done)
+}
+
+/// One pass of [`collapse_short_edges`] over the edges short at its start.
+fn collapse_short_edges_once(mesh: &Mesh, eps: f64) -> (Mesh, usize) {
     let mut v = mesh.vertices.clone();
     let mut tris = mesh.triangles.clone();
     let len = |v: &[Point3<f64>], a: u32, b: u32| (v[a as usize] - v[b as usize]).norm();
