@@ -347,3 +347,32 @@ fn mesh_scale_sizes_a_mesh_in_arbitrary_units() {
         assert!((size[k] - want[k]).abs() < 1e-6, "axis {k}: {} vs {}", size[k], want[k]);
     }
 }
+
+#[test]
+fn a_crease_sliver_gets_the_normal_admesh_computes_for_it() {
+    // One triangle of a mug shell's written connector (c06, 0.59 x 0.75 x 1.34 mm, 0.5 um^2):
+    // its corners are nearly collinear, so an f32 or an exact normal is more than admesh's
+    // 0.001 away from the one admesh computes, and admesh reported "normals fixed: 1".
+    if !tool("admesh", "--version") {
+        return;
+    }
+    let corners: [[f32; 3]; 3] = [
+        [44.946_987, 12.368_67, 45.678_27],
+        [45.477_623, 12.474_649, 45.907_635],
+        [46.154_43, 12.609_82, 46.200_184],
+    ];
+    // Closed by an apex 5 mm behind it (admesh reports nothing for an open single triangle);
+    // flipping the sliver's long edge would duplicate an edge, so it stays as it is.
+    let mut v: Vec<nalgebra::Point3<f64>> = corners.iter().map(|p| nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
+    let n = (v[1] - v[0]).cross(&(v[2] - v[0])).normalize();
+    let centre = nalgebra::Point3::from((v[0].coords + v[1].coords + v[2].coords) / 3.0);
+    v.push(centre - n * 5.0);
+    let mesh = autoconnect::mesh::Mesh::new(v, vec![[0, 1, 2], [1, 0, 3], [2, 1, 3], [0, 2, 3]]);
+    assert!(check::inspect(&mesh).printable());
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("sliver.stl");
+    std::fs::write(&path, io::stl_bytes(&mesh)).unwrap();
+    let stats = admesh(&path);
+    let fixed = stats.iter().find(|(k, _)| k == "Normals fixed").map(|s| s.1);
+    assert_eq!(fixed, Some(0.0), "{stats:?}");
+}

@@ -246,13 +246,21 @@ pub const SLIVER_ASPECT: f64 = 2e-4;
 fn sliver(v: &[Point3<f64>], t: &[u32; 3], h: f64) -> bool {
     let (a, b, c) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
     let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-    let height = (b - a).cross(&(c - a)).norm() / longest.max(1e-300);
-    height <= h.max(SLIVER_ASPECT * longest)
+    height(v, t) <= h.max(SLIVER_ASPECT * longest)
+}
+
+/// The triangle's height over its longest edge (mm).
+fn height(v: &[Point3<f64>], t: &[u32; 3]) -> f64 {
+    let (a, b, c) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
+    let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+    (b - a).cross(&(c - a)).norm() / longest.max(1e-300)
 }
 
 /// Removes slivers (height below `h` mm, down to exactly collinear corners): the longest edge
 /// `a -> b` of the sliver `(a, b, c)` is flipped with the neighbour `(b, a, d)` across it into `(a, c, d)` and
-/// `(c, b, d)`, which keeps the surface closed. Returns (slivers removed, slivers left).
+/// `(c, b, d)`, which keeps the surface closed; only when the thinner of the two new triangles is
+/// thicker than the thinner of the two old ones, so the passes cannot go round in circles.
+/// Returns (slivers removed, slivers left).
 fn flip_slivers(v: &[Point3<f64>], tris: &mut [[u32; 3]], h: f64) -> (usize, usize) {
     let mut flipped = 0;
     // Each pass removes at least one sliver or stops; the bound guards against cycles.
@@ -290,6 +298,11 @@ fn flip_slivers(v: &[Point3<f64>], tris: &mut [[u32; 3]], h: f64) -> (usize, usi
             let Some(d) = nt.iter().copied().find(|&x| x != a && x != b) else { continue };
             if d == c || edge.contains_key(&(c, d)) || edge.contains_key(&(d, c)) {
                 continue; // the flip would duplicate an edge
+            }
+            if height(v, &[c, a, d]).min(height(v, &[b, c, d])) <= height(v, &t).min(height(v, &nt)) {
+                // A flat strip (d near the line a-b too): the flip would only trade this sliver
+                // for one as thin, and repeated passes would go round in circles. Leave it.
+                continue;
             }
             // Sliver (a, b, c) with c on segment a-b, neighbour (b, a, d): split the neighbour's
             // edge b -> a at c into (b, c, d) and (c, a, d), which take over the sliver's edges
@@ -450,6 +463,31 @@ mod tests {
         assert!(r.printable(), "{r:?}");
         assert_eq!(r.degenerate_triangles, 0);
         assert!((r.volume - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_strip_of_two_slivers_is_flipped_away_through_thicker_ones() {
+        // Two vertices 10 um either side of the bottom diagonal 1-2, 0.42 mm apart: the strip
+        // between them is two slivers. The first flip makes two slightly thicker slivers (each
+        // flip must thicken the thinner of its pair, so passes cannot go round in circles, as
+        // they did 64 times on a mug shell); flipping those with the face's fans clears them.
+        let mut m = unit_cube();
+        let along = |t: f64, off: f64| Point3::new(1.0 - t - off, t - off, 0.0);
+        m.vertices.push(along(0.3, 1e-5 / 2f64.sqrt()));
+        m.vertices.push(along(0.6, -1e-5 / 2f64.sqrt()));
+        let (m1, m2) = (8u32, 9u32);
+        m.triangles.retain(|t| *t != [0, 2, 1] && *t != [1, 2, 3]);
+        m.triangles.extend([[0, 2, m1], [0, m1, 1], [1, m2, 3], [m2, 2, 3], [1, m1, 2], [2, m2, 1]]);
+        assert!(inspect(&m).printable());
+        let (c, s) = for_writing_with_stats(&m);
+        assert_eq!((s.flipped_slivers, s.zero_area_left), (3, 0), "{s:?}");
+        let r = inspect(&c);
+        assert!(r.printable(), "{r:?}");
+        assert!((r.volume - 1.0).abs() < 1e-9);
+        // Cleaning is idempotent: the written mesh comes back unchanged.
+        let (again, s2) = for_writing_with_stats(&c);
+        assert_eq!(again.triangles, c.triangles);
+        assert_eq!(s2.flipped_slivers, 0);
     }
 
     #[test]

@@ -521,7 +521,7 @@ pub fn stl_bytes(mesh: &Mesh) -> Vec<u8> {
     out.extend_from_slice(&header);
     out.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());
     for t in 0..mesh.triangles.len() {
-        let n = f32_normal(&mesh.corners(t));
+        let n = stored_normal(&mesh.corners(t));
         for k in 0..3 {
             out.extend_from_slice(&n[k].to_le_bytes());
         }
@@ -535,17 +535,26 @@ pub fn stl_bytes(mesh: &Mesh) -> Vec<u8> {
     out
 }
 
-/// The unit normal of a triangle as an STL reader recomputes it from the `f32` corners, in `f32`
-/// arithmetic (admesh compares the stored normal with this; on a sliver the `f64` normal can
-/// differ from it by more than its 0.001 tolerance). Zero for a degenerate triangle.
-fn f32_normal(c: &[Point3<f64>; 3]) -> [f32; 3] {
+/// The unit normal of a triangle as admesh recomputes it from the stored `f32` corners, in its
+/// mixed precision: `f32` edge vectors, each cross-product component `f32(a * b) - c * d` with the
+/// products in `f64`, the length and the division in `f64`, the result rounded to `f32`; zero
+/// when the cross product is shorter than 1e-12. admesh counts every stored normal more than
+/// 0.001 from this as "fixed"; on a near-collinear sliver (a flat strip on a crease, which no
+/// edge flip can remove without making another sliver) a pure `f32` or an exact normal differs
+/// from its arithmetic by more than that. PrusaSlicer recomputes normals and ignores ours.
+fn stored_normal(c: &[Point3<f64>; 3]) -> [f32; 3] {
     let p: Vec<[f32; 3]> = c.iter().map(|q| [q.x as f32, q.y as f32, q.z as f32]).collect();
-    let e1 = [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]];
-    let e2 = [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]];
-    let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+    let e1 = [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]].map(f64::from);
+    let e2 = [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]].map(f64::from);
+    let component = |a: f64, b: f64, c: f64, d: f64| ((a * b) as f32 as f64 - c * d) as f32 as f64;
+    let n = [
+        component(e1[1], e2[2], e1[2], e2[1]),
+        component(e1[2], e2[0], e1[0], e2[2]),
+        component(e1[0], e2[1], e1[1], e2[0]),
+    ];
     let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    if l > 0.0 {
-        [n[0] / l, n[1] / l, n[2] / l]
+    if l >= 1e-12 {
+        [(n[0] / l) as f32, (n[1] / l) as f32, (n[2] / l) as f32]
     } else {
         [0.0; 3]
     }
