@@ -467,7 +467,7 @@ mod tests {
 
     #[test]
     fn a_strip_of_two_slivers_is_flipped_away_through_thicker_ones() {
-        // Two vertices 10 um either side of the bottom diagonal 1-2, 0.42 mm apart: the strip
+        // Two vertices 10 nm either side of the bottom diagonal 1-2, 0.42 mm apart: the strip
         // between them is two slivers. The first flip makes two slightly thicker slivers (each
         // flip must thicken the thinner of its pair, so passes cannot go round in circles, as
         // they did 64 times on a mug shell); flipping those with the face's fans clears them.
