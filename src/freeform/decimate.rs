@@ -1,14 +1,20 @@
 //! Decimation of a meshed shell solid to print resolution, with its deviation measured.
 //!
 //! The level-set mesher leaves triangles at grid size (a few hundred thousand per shell). Edge
-//! collapses by meshoptimizer's quadric simplifier (`meshopt`, error bound in mm) remove the
-//! ones a print does not need; each remaining vertex is one of the fine mesh's vertices (they
-//! lie on the exact surface within the mesher's tolerance), so only chords move. The deviation
-//! from the fine mesh is then *measured*, not taken from the simplifier's estimate: every fine
-//! vertex against the decimated surface, and the centre and edge midpoints of every decimated
-//! triangle against the fine surface (two-sided, sampled Hausdorff distance). A result that is
-//! not watertight, oriented and manifold, or that deviates more than asked, is retried with a
-//! smaller error bound; when nothing passes, the fine mesh is kept and the caller is told.
+//! collapses by meshoptimizer's quadric simplifier (`meshopt`, error bound in mm, run in 16 mm
+//! cubes: see [`simplify_tiled`] for why) remove the ones a print does not need; each remaining
+//! vertex is one of the level-set mesh's vertices, so only chords move. The deviation is then
+//! *measured*, not taken from the simplifier's estimate, against the level-set mesh exactly as
+//! [`decimate_clear_of`] receives it (the mesher's triangles, whose vertices lie within the root
+//! finding's tolerance of the exact surface): every one of its vertices against the decimated
+//! surface, and the centre and edge midpoints of every decimated triangle against its surface
+//! (two-sided, sampled Hausdorff distance). Where the deviation exceeds the limit at a few
+//! places, the level-set vertices there are locked and the simplification rerun; where it does
+//! all over, the bound is tightened. A result that is not watertight, oriented and manifold, or
+//! that has folds or self-intersections, is retried likewise. The triangle limit comes second:
+//! a passing mesh over it is simplified again with a looser bound, and when nothing looser
+//! passes, the finer mesh is kept and reported (`within_triangle_limit` false); when nothing
+//! passes at all, the level-set mesh is kept and the caller is told.
 
 use crate::mesh::bvh::TriangleBvh;
 use crate::mesh::Mesh;
@@ -18,9 +24,10 @@ use rayon::prelude::*;
 /// What [`decimate`] aims for.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DecimateOptions {
-    /// Largest allowed deviation from the fine mesh, mm.
+    /// Largest allowed deviation from the level-set mesh, mm (measured, never exceeded).
     pub max_deviation_mm: f64,
-    /// Upper bound on the triangle count; the error bound wins when both cannot hold.
+    /// Upper bound on the triangle count: met when the deviation allows it; otherwise the finer
+    /// mesh that keeps the deviation is returned and flagged (see [`Decimated`]).
     pub max_triangles: usize,
 }
 
@@ -37,10 +44,15 @@ pub struct Decimated {
     pub mesh: Mesh,
     /// Triangles of the input.
     pub fine_triangles: usize,
-    /// Measured two-sided deviation from the input surface, mm (0 when the input was kept).
+    /// Measured two-sided deviation from the input surface, mm (0 when the input was kept):
+    /// every input vertex to this mesh's surface, and the centre and edge midpoints of every
+    /// triangle of this mesh to the input's surface.
     pub deviation_mm: f64,
     /// False when no decimation passed the checks and the input was kept unchanged.
     pub decimated: bool,
+    /// True when `mesh` has at most [`DecimateOptions::max_triangles`] triangles; false when
+    /// the deviation could not be kept with fewer (the finer mesh is returned, or the input).
+    pub within_triangle_limit: bool,
 }
 
 /// Decimates a closed, oriented, manifold `mesh` within `opts` (see the module doc), with no
@@ -58,28 +70,52 @@ const MAX_TILT_COS: f64 = 0.5;
 /// sheets are parted by 1e-3 mm, so their needles are shorter).
 const NEEDLE_EDGE_MM: f64 = 2.5e-3;
 
-/// Simplifier runs before giving up and keeping the fine mesh.
-const MAX_RUNS: usize = 12;
+/// Simplifier runs before giving up (keeping the best passing mesh, else the input).
+const MAX_RUNS: usize = 16;
+
+/// The first error bound handed to the simplifier, as a fraction of the deviation asked: its
+/// error is a mean over the planes a vertex has gathered, and the largest measured distance
+/// comes out 2-3 times it at a few hundred places (mug shells at a 0.025 mm bound: 0.07-0.13 mm
+/// at 0.2-0.5 % of the triangles), which locks then fix.
+const FIRST_BOUND: f64 = 0.5;
+
+/// Places over the limit (or defects) above this fraction of the triangles mean the bound is
+/// what is too loose (it is tightened), not a few collapses (they are locked).
+const LOCAL_FRACTION: f64 = 0.02;
+
+/// Factor on the bound when a passing mesh has more triangles than asked.
+const LOOSEN: f64 = 1.2;
 
 /// Decimates a closed, oriented, manifold `mesh` within `opts` and keeps it clear of an object:
 /// `keep_out(m)` flags, per triangle of a mesh `m`, where it comes closer to the object than the
-/// caller's checks allow. Besides the measured deviation, a decimation is accepted only when it
-/// has no self-intersection ([`TriangleBvh::self_intersecting`]), no triangle tilted more than
+/// caller's checks allow. Besides the measured deviation (module doc: against `mesh` as given),
+/// a decimation is accepted only when it is watertight, oriented and manifold, has no
+/// self-intersection ([`TriangleBvh::self_intersecting`]), no triangle tilted more than
 /// 60 degrees from the fine surface (folds), and no keep-out violation where the fine mesh had
-/// none nearby (those are the caller's to cut). Around each defect the fine vertices are locked
-/// and the simplification rerun, so the rest of the mesh stays decimated.
+/// none nearby (those are the caller's to cut). Around each place that deviates too far and each
+/// defect the fine vertices are locked and the simplification rerun, so the rest of the mesh
+/// stays decimated. The result has at most `opts.max_triangles` triangles when some passing
+/// decimation has; otherwise the passing one with the fewest, flagged.
 pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn(&Mesh) -> Vec<bool> + Sync)) -> Decimated {
     let fine_triangles = mesh.triangles.len();
     let input = mesh;
-    let keep = || Decimated { mesh: input.clone(), fine_triangles, deviation_mm: 0.0, decimated: false };
-    if fine_triangles == 0 || !(opts.max_deviation_mm > 0.0) {
+    let keep = || Decimated {
+        mesh: input.clone(),
+        fine_triangles,
+        deviation_mm: 0.0,
+        decimated: false,
+        within_triangle_limit: fine_triangles <= opts.max_triangles,
+    };
+    let limit = opts.max_deviation_mm;
+    if fine_triangles == 0 || !(limit > 0.0) {
         return keep();
     }
     let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
     // The level-set mesh itself may hold zero-volume folded spikes (root-found vertices that
     // crossed, sheets parted by `unpinch`): those are removed first, and the needles left where
     // they stood collapsed, so that the decimation starts from a surface without them. The
-    // deviation is then measured from that repaired surface.
+    // deviation is still measured against the level-set mesh as given (the spikes' tips lie
+    // within 2 um of the repaired surface on the mug shells).
     let repaired;
     let mesh = {
         let bad = TriangleBvh::new(input).self_intersecting();
@@ -103,6 +139,7 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         mesh.vertices.iter().map(|p| [(p.x - centre.x) as f32, (p.y - centre.y) as f32, (p.z - centre.z) as f32]).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
     let fine_tree = std::sync::OnceLock::new();
+    let reference_tree = std::sync::OnceLock::new();
     let fine_keep_out = std::sync::OnceLock::new();
     let (weld, _) = mesh.position_ids();
     let mut ring: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
@@ -112,25 +149,17 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             ring[t[(k + 1) % 3] as usize].push(t[k]);
         }
     }
-    // The simplifier's error is a quadric estimate (distances to the planes of the removed
-    // faces, at the kept vertices), which a chord across a curved part can exceed: aim below the
-    // bound, measure, and tighten in proportion to the overshoot.
-    let mut bound = 0.8 * opts.max_deviation_mm;
-    // Locks only accumulate: each one marks a place where a collapse broke the mesh.
+    let mut bound = FIRST_BOUND * limit;
+    // Locks only accumulate: each one marks a place where a collapse broke the mesh, went too
+    // far from the surface or too close to the object.
     let mut lock = vec![false; mesh.vertices.len()];
-    let (mut manifold_rounds, mut defect_rounds) = (0, 0);
+    let (mut manifold_rounds, mut far_rounds, mut defect_rounds) = (0, 0, 0);
+    // The passing decimation with the fewest triangles, when every one so far is over the limit.
+    let mut best: Option<Decimated> = None;
     for _ in 0..MAX_RUNS {
-        let out = meshopt::simplify_with_locks_decoder(
-            &indices,
-            &positions,
-            &lock,
-            0,
-            bound as f32,
-            meshopt::SimplifyOptions::ErrorAbsolute,
-            None,
-        );
+        let out = simplify_tiled(mesh, &indices, &positions, &lock, bound);
         if out.len() / 3 >= mesh.triangles.len() {
-            return keep();
+            break;
         }
         // Its collapses do not always keep the surface manifold (two sheets brought onto one
         // edge): the vertices around such an edge are locked and the simplification rerun.
@@ -151,7 +180,7 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             }
             continue;
         }
-        let (candidate, used) = compact(mesh, &out);
+        let (mut candidate, used) = compact(mesh, &out);
         if let Some(p) = crate::mesh::check::inspect(&candidate).problems() {
             if trace {
                 eprintln!("[decimate] bound {bound:.4} mm: {} tris, {p}", candidate.triangles.len());
@@ -160,22 +189,65 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             continue;
         }
         let tree = fine_tree.get_or_init(|| TriangleBvh::new(mesh));
-        let coarse_tree = TriangleBvh::new(&candidate);
-        let (deviation, tilted) = measure(mesh, tree, &candidate, &coarse_tree);
-        if trace {
-            eprintln!("[decimate] bound {bound:.4} mm: {} tris, measured deviation {deviation:.4} mm", candidate.triangles.len());
+        let reference: &TriangleBvh =
+            if std::ptr::eq(mesh, input) { tree } else { reference_tree.get_or_init(|| TriangleBvh::new(input)) };
+        let mut coarse_tree = TriangleBvh::new(&candidate);
+        let mut m = measure(input, reference, tree, &candidate, &coarse_tree, limit);
+        // Thin triangles standing across the surface (three corners nearly on one line, left
+        // by collapses along a straight row of level-set vertices) are flipped away: that keeps
+        // the surface where it was, so only what is left is locked.
+        let flipped = flip_thin(&mut candidate, &m.tilted);
+        if flipped > 0 {
+            coarse_tree = TriangleBvh::new(&candidate);
+            m = measure(input, reference, tree, &candidate, &coarse_tree, limit);
+            if trace {
+                eprintln!("[decimate] {flipped} thin tilted triangles flipped");
+            }
         }
-        if deviation > opts.max_deviation_mm {
-            bound *= (0.9 * opts.max_deviation_mm / deviation).clamp(0.2, 0.9);
+        let far_triangles: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| m.far_triangles[t]).collect();
+        if trace {
+            eprintln!(
+                "[decimate] bound {bound:.4} mm: {} tris, measured deviation {:.4} mm ({} level-set vertices, {} triangles beyond {limit} mm)",
+                candidate.triangles.len(),
+                m.deviation,
+                m.far_vertices.len(),
+                far_triangles.len()
+            );
+        }
+        let radius = |t: usize| {
+            let c = candidate.barycentre(t);
+            (c, candidate.corners(t).iter().map(|p| (p - c).norm()).fold(0.0, f64::max))
+        };
+        // Lock the fine mesh in a ball around each bad place, so the collapses that made it
+        // cannot happen again.
+        let lock_ball = |lock: &mut [bool], c: &Point3<f64>, r: f64| {
+            tree.for_each_within(c, r, |u, _, _| mesh.triangles[u].iter().for_each(|&v| lock[v as usize] = true));
+        };
+        if m.deviation > limit {
+            let places = m.far_vertices.len() + far_triangles.len();
+            if places as f64 > LOCAL_FRACTION * candidate.triangles.len() as f64 {
+                bound *= (0.9 * limit / m.deviation).clamp(0.2, 0.9);
+                far_rounds = 0;
+                continue;
+            }
+            // Around where the chord lies farthest (its middle), a wider ball each round.
+            let grow = 0.5 * (1.0 + far_rounds as f64);
+            far_rounds += 1;
+            for &t in &far_triangles {
+                let (c, r) = radius(t);
+                lock_ball(&mut lock, &c, grow * r);
+            }
+            for &v in &m.far_vertices {
+                let p = input.vertices[v];
+                if let Some(n) = coarse_tree.nearest(&p, f64::INFINITY) {
+                    lock_ball(&mut lock, &p, grow * radius(n.triangle).1);
+                }
+            }
             continue;
         }
         // Defects the deviation cannot see: folds and crossings lie on the surface.
         let crossing = coarse_tree.self_intersecting();
         let close = keep_out(&candidate);
-        let radius = |t: usize| {
-            let c = candidate.barycentre(t);
-            (c, candidate.corners(t).iter().map(|p| (p - c).norm()).fold(0.0, f64::max))
-        };
         // Where the fine mesh is too close as well, the caller cuts the object's neighbourhood
         // out; only what the decimation made worse is redone here.
         let fine_close: &[bool] = if close.iter().any(|&x| x) { fine_keep_out.get_or_init(|| keep_out(mesh)) } else { &[] };
@@ -191,19 +263,31 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
                 !near
             })
             .collect();
-        let defects: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| crossing[t] || tilted[t] || new_close[t]).collect();
+        let defects: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| crossing[t] || m.tilted[t] || new_close[t]).collect();
         if trace {
             let count = |f: &[bool]| f.iter().filter(|&&x| x).count();
             eprintln!(
                 "[decimate] defect round {defect_rounds}: {} self-intersecting, {} tilted, {} too close to the object ({} where the fine mesh is too)",
                 count(&crossing),
-                count(&tilted),
+                count(&m.tilted),
                 count(&new_close),
                 count(&close) - count(&new_close)
             );
         }
         if defects.is_empty() {
-            return Decimated { mesh: candidate, fine_triangles, deviation_mm: deviation, decimated: true };
+            let n = candidate.triangles.len();
+            let passed = Decimated { mesh: candidate, fine_triangles, deviation_mm: m.deviation, decimated: true, within_triangle_limit: n <= opts.max_triangles };
+            if passed.within_triangle_limit {
+                return passed;
+            }
+            // Over the triangle limit: a looser bound, keeping the locks (they mark where the
+            // deviation or the checks need the fine mesh).
+            if best.as_ref().is_none_or(|b| n < b.mesh.triangles.len()) {
+                best = Some(passed);
+            }
+            bound *= LOOSEN;
+            far_rounds = 0;
+            continue;
         }
         // Chords too close all over (an object as curved as the shell, hugging it): the bound
         // is what is too loose, not a few collapses.
@@ -212,8 +296,6 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             bound *= 0.7;
             continue;
         }
-        // Lock the fine mesh around each defect (a wider ball each round), so the collapses
-        // that made it cannot happen again.
         let grow = 1.0 + 0.5 * defect_rounds as f64;
         defect_rounds += 1;
         for t in defects {
@@ -221,13 +303,146 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             for &v in &candidate.triangles[t] {
                 lock[used[v as usize] as usize] = true;
             }
-            tree.for_each_within(&c, grow * r, |u, _, _| mesh.triangles[u].iter().for_each(|&v| lock[v as usize] = true));
+            lock_ball(&mut lock, &c, grow * r);
         }
     }
-    if trace {
-        eprintln!("[decimate] no decimation passed in {MAX_RUNS} runs: the fine mesh is kept");
+    match best {
+        Some(b) => {
+            if trace {
+                eprintln!(
+                    "[decimate] no decimation within {} triangles keeps {limit} mm: the finest one that does is kept ({} triangles)",
+                    opts.max_triangles,
+                    b.mesh.triangles.len()
+                );
+            }
+            b
+        }
+        None => {
+            if trace {
+                eprintln!("[decimate] no decimation passed in {MAX_RUNS} runs: the fine mesh is kept");
+            }
+            keep()
+        }
     }
-    keep()
+}
+
+/// A triangle whose height over its longest edge is below this fraction of that edge is thin
+/// (see [`flip_thin`]).
+const THIN_ASPECT: f64 = 0.05;
+
+/// Flips the longest edge of every thin triangle of `mesh` flagged in `flagged`: a thin
+/// triangle (a, b, c) with c near its longest edge a -> b and the neighbour (b, a, d) across it
+/// become (c, a, d) and (b, c, d), the neighbour split at c, which covers the same surface
+/// within the thin triangle's height. Skipped where the edge c-d already exists. Returns how
+/// many were flipped.
+fn flip_thin(mesh: &mut Mesh, flagged: &[bool]) -> usize {
+    let v = &mesh.vertices;
+    let tris = &mut mesh.triangles;
+    let mut edge: std::collections::HashMap<(u32, u32), usize> = std::collections::HashMap::with_capacity(3 * tris.len());
+    for (i, t) in tris.iter().enumerate() {
+        for k in 0..3 {
+            edge.insert((t[k], t[(k + 1) % 3]), i);
+        }
+    }
+    let mut dead = vec![false; tris.len()];
+    let mut flipped = 0;
+    for s in 0..tris.len() {
+        if !flagged.get(s).copied().unwrap_or(false) || dead[s] {
+            continue;
+        }
+        let t = tris[s];
+        let len = |k: usize| (v[t[(k + 1) % 3] as usize] - v[t[k] as usize]).norm();
+        let k = (0..3).max_by(|&i, &j| len(i).total_cmp(&len(j))).unwrap_or(0);
+        let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+        let longest = len(k);
+        let height = (v[b as usize] - v[a as usize]).cross(&(v[c as usize] - v[a as usize])).norm() / longest.max(1e-300);
+        if !(height < THIN_ASPECT * longest) {
+            continue;
+        }
+        let Some(&n) = edge.get(&(b, a)) else { continue };
+        if n == usize::MAX || dead[n] || n == s {
+            continue;
+        }
+        let Some(d) = tris[n].iter().copied().find(|&x| x != a && x != b) else { continue };
+        if d == c || edge.contains_key(&(c, d)) || edge.contains_key(&(d, c)) {
+            continue;
+        }
+        tris[s] = [c, a, d];
+        tris[n] = [b, c, d];
+        for (x, y) in [(c, a), (a, d), (d, c), (b, c), (c, d), (d, b)] {
+            edge.insert((x, y), usize::MAX);
+        }
+        edge.remove(&(a, b));
+        edge.remove(&(b, a));
+        dead[s] = true;
+        dead[n] = true;
+        flipped += 1;
+    }
+    flipped
+}
+
+/// Side of the cubes the simplifier runs in, mm (see [`simplify_tiled`]).
+const TILE_MM: f64 = 16.0;
+
+/// Offsets of the cube grids of the simplifier's passes, in cubes (see [`simplify_tiled`]).
+const TILE_OFFSETS: [f64; 3] = [0.0, 0.5, 0.25];
+
+/// meshoptimizer's simplification of the triangles `indices` (flat, into `positions`) within
+/// `bound` mm, run in cubes of [`TILE_MM`]. Its quadrics are `f32` sums in coordinates scaled to
+/// the extent of what it simplifies, so it resolves distances to about 3e-4 of that extent
+/// (0.04-0.06 mm on a 130 mm mug shell, whatever the bound asked); within a 16 mm cube, to
+/// about 5 um. Each cube is simplified on its own with its border locked; a second and a
+/// third pass over cubes shifted by half and a quarter of a side free only the vertices that
+/// lay on every earlier pass's cube borders (the rest stays locked, so errors do not add up).
+/// `lock` holds the vertices no pass may move.
+fn simplify_tiled(mesh: &Mesh, indices: &[u32], positions: &[[f32; 3]], lock: &[bool], bound: f64) -> Vec<u32> {
+    let bytes = meshopt::typed_to_bytes(positions);
+    let Ok(adapter) = meshopt::VertexDataAdapter::new(bytes, std::mem::size_of::<[f32; 3]>(), 0) else {
+        return indices.to_vec();
+    };
+    let options = meshopt::SimplifyOptions::ErrorAbsolute | meshopt::SimplifyOptions::Sparse | meshopt::SimplifyOptions::LockBorder;
+    let origin = mesh.bbox().min;
+    let mut current = indices.to_vec();
+    // Vertices on a cube border in every pass so far: the only ones a later pass may move.
+    let mut seam_so_far = vec![true; positions.len()];
+    for (pass, offset) in TILE_OFFSETS.iter().enumerate() {
+        let cube = |t: &[u32]| -> [i64; 3] {
+            let c = t.iter().fold(nalgebra::Vector3::zeros(), |a, &v| a + mesh.vertices[v as usize].coords) / 3.0;
+            [0, 1, 2].map(|k| ((c[k] - origin[k]) / TILE_MM + offset).floor() as i64)
+        };
+        let cubes: Vec<[i64; 3]> = current.chunks_exact(3).map(cube).collect();
+        let mut groups: std::collections::BTreeMap<[i64; 3], Vec<u32>> = std::collections::BTreeMap::new();
+        for (t, c) in current.chunks_exact(3).zip(&cubes) {
+            groups.entry(*c).or_default().extend_from_slice(t);
+        }
+        // This pass's cube borders: vertices used by triangles of two cubes.
+        let mut first: Vec<Option<[i64; 3]>> = vec![None; positions.len()];
+        let mut seam = vec![false; positions.len()];
+        for (t, c) in current.chunks_exact(3).zip(&cubes) {
+            for &v in t {
+                match first[v as usize] {
+                    None => first[v as usize] = Some(*c),
+                    Some(f) if f != *c => seam[v as usize] = true,
+                    _ => {}
+                }
+            }
+        }
+        let pass_lock: Vec<bool> = if pass == 0 {
+            lock.to_vec()
+        } else {
+            (0..positions.len()).map(|v| lock[v] || !seam_so_far[v]).collect()
+        };
+        let groups: Vec<Vec<u32>> = groups.into_values().collect();
+        let parts: Vec<Vec<u32>> = groups
+            .par_iter()
+            .map(|g| meshopt::simplify_with_locks(g, &adapter, &pass_lock, 0, bound as f32, options, None))
+            .collect();
+        current = parts.concat();
+        for v in 0..positions.len() {
+            seam_so_far[v] &= seam[v];
+        }
+    }
+    current
 }
 
 /// Welded ids of the end points of edges (of the flat triangle list `indices`) that are not
@@ -273,33 +488,56 @@ fn compact(mesh: &Mesh, indices: &[u32]) -> (Mesh, Vec<u32>) {
 /// Two-sided sampled distance between `fine` (with its tree) and `coarse`, mm: every fine vertex
 /// to the coarse surface, and every coarse triangle's centre and edge midpoints to the fine one.
 pub fn deviation(fine: &Mesh, fine_tree: &TriangleBvh, coarse: &Mesh) -> f64 {
-    measure(fine, fine_tree, coarse, &TriangleBvh::new(coarse)).0
+    measure(fine, fine_tree, fine_tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY).deviation
 }
 
-/// [`deviation`] with the coarse mesh's tree, and per coarse triangle whether its normal is
-/// tilted more than [`MAX_TILT_COS`] allows from the fine surface's pseudo-normal at the point
-/// nearest its centre.
-fn measure(fine: &Mesh, fine_tree: &TriangleBvh, coarse: &Mesh, coarse_tree: &TriangleBvh) -> (f64, Vec<bool>) {
+/// What [`measure`] found.
+struct Measured {
+    /// The two-sided sampled deviation, mm (see [`deviation`]).
+    deviation: f64,
+    /// Reference vertices farther than the limit from the coarse surface.
+    far_vertices: Vec<usize>,
+    /// Per coarse triangle: its centre or an edge midpoint lies farther than the limit from
+    /// the reference surface.
+    far_triangles: Vec<bool>,
+    /// Per coarse triangle: its normal is tilted more than [`MAX_TILT_COS`] allows from the
+    /// fine surface's pseudo-normal at the point nearest its centre.
+    tilted: Vec<bool>,
+}
+
+/// [`deviation`] of `coarse` (with its tree) from `reference` (with its tree), where it exceeds
+/// `limit`, and the tilt of each coarse triangle against the surface of `surface_tree` (the
+/// reference without its folded spikes, whose normals say nothing about the surface).
+fn measure(reference: &Mesh, reference_tree: &TriangleBvh, surface_tree: &TriangleBvh, coarse: &Mesh, coarse_tree: &TriangleBvh, limit: f64) -> Measured {
     let far = |tree: &TriangleBvh, p: &Point3<f64>| tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
-    let a = fine.vertices.par_iter().map(|p| far(coarse_tree, p)).reduce(|| 0.0, f64::max);
+    let to_coarse: Vec<f64> = reference.vertices.par_iter().map(|p| far(coarse_tree, p)).collect();
+    let same = std::ptr::eq(reference_tree, surface_tree);
     let per_triangle: Vec<(f64, bool)> = (0..coarse.triangles.len())
         .into_par_iter()
         .map(|t| {
             let [p, q, r] = coarse.corners(t);
             let centre = Point3::from((p.coords + q.coords + r.coords) / 3.0);
             let samples = [nalgebra::center(&p, &q), nalgebra::center(&q, &r), nalgebra::center(&r, &p)];
-            let gap = samples.iter().map(|s| far(fine_tree, s)).fold(0.0, f64::max);
-            match fine_tree.nearest(&centre, f64::INFINITY) {
+            let gap = samples.iter().map(|s| far(reference_tree, s)).fold(0.0, f64::max);
+            let gap = if same { gap } else { gap.max(far(reference_tree, &centre)) };
+            match surface_tree.nearest(&centre, f64::INFINITY) {
                 Some(n) => {
-                    let normal = fine_tree.pseudo_normal(&n).try_normalize(1e-300).unwrap_or_else(nalgebra::Vector3::zeros);
-                    (gap.max(n.distance), !(coarse.normal(t).dot(&normal) >= MAX_TILT_COS))
+                    let normal = surface_tree.pseudo_normal(&n).try_normalize(1e-300).unwrap_or_else(nalgebra::Vector3::zeros);
+                    let gap = if same { gap.max(n.distance) } else { gap };
+                    (gap, !(coarse.normal(t).dot(&normal) >= MAX_TILT_COS))
                 }
                 None => (f64::INFINITY, true),
             }
         })
         .collect();
+    let a = to_coarse.iter().copied().fold(0.0, f64::max);
     let b = per_triangle.iter().map(|x| x.0).fold(0.0, f64::max);
-    (a.max(b), per_triangle.into_iter().map(|x| x.1).collect())
+    Measured {
+        deviation: a.max(b),
+        far_vertices: (0..to_coarse.len()).filter(|&v| !(to_coarse[v] <= limit)).collect(),
+        far_triangles: per_triangle.iter().map(|x| !(x.0 <= limit)).collect(),
+        tilted: per_triangle.into_iter().map(|x| x.1).collect(),
+    }
 }
 
 #[cfg(test)]
@@ -323,7 +561,8 @@ mod tests {
     /// Per triangle of `coarse`: its normal is tilted more than 60 degrees from `fine`'s at the
     /// point nearest its centre.
     fn tilted(fine: &Mesh, coarse: &Mesh) -> usize {
-        measure(fine, &TriangleBvh::new(fine), coarse, &TriangleBvh::new(coarse)).1.iter().filter(|&&x| x).count()
+        let tree = TriangleBvh::new(fine);
+        measure(fine, &tree, &tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY).tilted.iter().filter(|&&x| x).count()
     }
 
     #[test]
@@ -362,6 +601,32 @@ mod tests {
     }
 
     #[test]
+    fn a_mug_sized_sphere_decimates_within_the_bound_and_the_triangle_limit() {
+        // 120 mm across, as a mug shell: meshoptimizer's f32 quadrics over the whole extent
+        // resolve only about 0.04 mm there, so its error stalled above the bound whatever was
+        // asked (mug shells: 0.057 mm at every bound from 0.003 to 0.0005 mm) and the grid mesh
+        // was kept. A 4.9 mm chord keeps 0.05 mm on a 60 mm radius: a few thousand triangles.
+        let fine = Solid::sphere(60.0, 384).unwrap().to_mesh();
+        let opts = DecimateOptions { max_deviation_mm: 0.05, max_triangles: 20_000 };
+        let d = decimate(&fine, &opts);
+        assert!(d.decimated && d.within_triangle_limit, "{} of {} tris, {} mm", d.mesh.triangles.len(), fine.triangles.len(), d.deviation_mm);
+        assert!(d.mesh.triangles.len() <= opts.max_triangles, "{}", d.mesh.triangles.len());
+        assert!(d.deviation_mm > 0.0 && d.deviation_mm <= 0.05, "{}", d.deviation_mm);
+        // The deviation is measured against the input: check it independently.
+        assert!(deviation(&fine, &TriangleBvh::new(&fine), &d.mesh) <= 0.05);
+        assert!(crate::mesh::check::inspect(&d.mesh).printable());
+    }
+
+    #[test]
+    fn a_triangle_limit_the_deviation_cannot_meet_keeps_the_finer_mesh_and_says_so() {
+        let fine = Solid::sphere(20.0, 256).unwrap().to_mesh();
+        let d = decimate(&fine, &DecimateOptions { max_deviation_mm: 0.05, max_triangles: 100 });
+        assert!(d.decimated && !d.within_triangle_limit, "{} tris", d.mesh.triangles.len());
+        assert!(d.mesh.triangles.len() > 100 && d.deviation_mm <= 0.05, "{} tris, {} mm", d.mesh.triangles.len(), d.deviation_mm);
+        assert!(crate::mesh::check::inspect(&d.mesh).printable());
+    }
+
+    #[test]
     fn a_mesh_with_nothing_to_remove_is_kept() {
         let cube = Solid::cube([10.0; 3], true).unwrap().to_mesh();
         let d = decimate(&cube, &DecimateOptions::default());
@@ -369,3 +634,4 @@ mod tests {
         assert_eq!(d.deviation_mm, 0.0);
     }
 }
+
