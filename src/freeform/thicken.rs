@@ -164,6 +164,10 @@ pub struct SolidStats {
     pub decimation_deviation_mm: f64,
     /// False when decimation was off or no decimation passed its checks.
     pub decimated: bool,
+    /// True when no mesh within `DecimateOptions::max_triangles` kept the deviation (the finer
+    /// one that did, or the grid mesh, is printed); false within the limit or undecimated.
+    #[serde(default)]
+    pub over_triangle_limit: bool,
     /// Rounds of exact cuts around features the grid could not resolve.
     pub carve_rounds: usize,
     /// Wall-clock time of the thickening, ms.
@@ -708,6 +712,7 @@ fn solidify_on(
                 let out = decimate_clear_of(&m, d, &|mesh: &Mesh| keepout::violating_triangles(bvh, mesh, 0.5 * opts.clearance_mm));
                 stats.decimated = out.decimated;
                 stats.decimation_deviation_mm = out.deviation_mm;
+                stats.over_triangle_limit = !out.within_triangle_limit;
                 lap(&format!("decimated {} -> {} tris, deviation {:.4} mm", out.fine_triangles, out.mesh.triangles.len(), out.deviation_mm));
                 if out.mesh.is_empty() {
                     return Err(SolidError::Vanished { smoothing: opts.smoothing });
