@@ -27,14 +27,264 @@ pub enum JobError {
         /// The parser's message (with line and column).
         detail: String,
     },
+    /// The path is not a regular file, or the file is too large.
+    #[error("{path}: cannot read job file: {reason}")]
+    Unreadable {
+        /// The job file.
+        path: PathBuf,
+        /// What it is, or its size and the limit.
+        reason: crate::fsout::ReadError,
+    },
+    /// The file holds nothing but white space.
+    #[error("{path}: the job file is empty")]
+    Empty {
+        /// The job file.
+        path: PathBuf,
+    },
+    /// The file is not UTF-8 text.
+    #[error("{path}: not UTF-8 text (byte {byte})")]
+    NotUtf8 {
+        /// The job file.
+        path: PathBuf,
+        /// Offset of the first byte that is not UTF-8.
+        byte: usize,
+    },
     /// The values are well-formed but make no sense.
-    #[error("{path}: {detail}")]
+    #[error("{path}: {problem}")]
     Invalid {
         /// The job file.
         path: PathBuf,
         /// What is wrong and how to fix it.
-        detail: String,
+        problem: JobValueError,
     },
+}
+
+/// What is wrong with a job's values ([`JobError::Invalid`]); each message names the key and
+/// says what would be valid.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum JobValueError {
+    /// `safety_factor` is not a positive number.
+    #[error("safety_factor must be a positive number, got {0}")]
+    SafetyFactor(f64),
+    /// `gravity` is zero or not finite.
+    #[error("gravity must be a non-zero finite vector, got {0:?}")]
+    Gravity([f64; 3]),
+    /// `material.sigma_max_mpa` is outside [`SIGMA_RANGE_MPA`].
+    #[error(
+        "material.sigma_max_mpa = {0} MPa is not the strength of a printable material; give one between {lo} and {hi} MPa (PLA is about 25 across layers)",
+        lo = SIGMA_RANGE_MPA.0,
+        hi = SIGMA_RANGE_MPA.1
+    )]
+    Strength(f64),
+    /// `material.density_g_cm3` is outside [`DENSITY_RANGE_G_CM3`].
+    #[error(
+        "material.density_g_cm3 = {0} is not a printable material's density; give one between {lo} and {hi} g/cm^3 (PLA is 1.24)",
+        lo = DENSITY_RANGE_G_CM3.0,
+        hi = DENSITY_RANGE_G_CM3.1
+    )]
+    Density(f64),
+    /// A position or size lies beyond [`MAX_LENGTH_MM`].
+    #[error("{field}: {value} (job units) is farther than any printable part ({MAX_LENGTH_MM} mm); check the units")]
+    TooFar {
+        /// Where it is written (`rod.min_radius`, `object "name": translate`, ...).
+        field: String,
+        /// The value as written.
+        value: f64,
+    },
+    /// `output.candidates` is 0.
+    #[error("output.candidates must be at least 1")]
+    NoCandidates,
+    /// `output.generated` is below `output.candidates`.
+    #[error("output.generated ({generated}) must be at least output.candidates ({candidates})")]
+    TooFewGenerated {
+        /// `output.generated`.
+        generated: usize,
+        /// `output.candidates`.
+        candidates: usize,
+    },
+    /// `output.fn` is below 3.
+    #[error("output.fn must be at least 3")]
+    TooFewFragments,
+    /// `rod.count` is 0.
+    #[error("rod.count must be at least 1")]
+    NoRods,
+    /// `rod.min_radius` is negative or not finite.
+    #[error("rod.min_radius must be a non-negative number, got {0}")]
+    RodMinRadius(f64),
+    /// Not exactly one held and one base object.
+    #[error(
+        "a job needs exactly two [[object]] tables, one with role = \"held\" and one with role = \"base\" (found {objects} objects: {held} held, {base} base)"
+    )]
+    Roles {
+        /// `[[object]]` tables.
+        objects: usize,
+        /// Of them held.
+        held: usize,
+        /// Of them base.
+        base: usize,
+    },
+    /// More than one object has `printed = true`.
+    #[error("at most one object may be printed = true (the connector needs something to hold)")]
+    SeveralPrinted,
+    /// An object's name is unusable.
+    #[error("object {shown} ([[object]] table {table}): {problem}")]
+    Name {
+        /// The name as shown (quoted, escaped, cut to 40 characters).
+        shown: String,
+        /// 1-based `[[object]]` table.
+        table: usize,
+        /// What is wrong with it.
+        problem: NameError,
+    },
+    /// Two objects share a name.
+    #[error("two objects are named '{0}'")]
+    DuplicateName(String),
+    /// One object's values are wrong.
+    #[error("object '{name}': {problem}")]
+    Object {
+        /// The object's name.
+        name: String,
+        /// What is wrong.
+        problem: ObjectError,
+    },
+}
+
+/// What is wrong with an object's name.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum NameError {
+    /// Blank.
+    #[error("name must not be empty")]
+    Empty,
+    /// Longer than [`MAX_NAME_CHARS`].
+    #[error("name is {0} characters long; use at most {MAX_NAME_CHARS}")]
+    TooLong(usize),
+    /// Holds a control character.
+    #[error("name contains the control character {0:?}; use printable text (no newlines, tabs or NUL)")]
+    Control(char),
+}
+
+/// What is wrong with one `[[object]]` table.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ObjectError {
+    /// `rotate_deg` or `translate` is not finite.
+    #[error("rotate_deg and translate must be finite numbers")]
+    NonFinitePose,
+    /// The held object has no `mass_kg`.
+    #[error("the held object needs mass_kg")]
+    NoMass,
+    /// `mass_kg` is not a positive number.
+    #[error("mass_kg must be a positive number of kilograms, got {0}")]
+    BadMass(f64),
+    /// The base object has a `mass_kg`.
+    #[error("mass_kg belongs to the held object only")]
+    MassOnBase,
+    /// `center_of_mass` is not finite.
+    #[error("center_of_mass must be finite")]
+    CentreOfMass,
+    /// Neither a mesh nor a shape.
+    #[error("needs a mesh, a shape, or both")]
+    NoGeometry,
+    /// `mesh_scale` is not a positive number.
+    #[error("mesh_scale must be a positive number (the factor the mesh's coordinates are multiplied by), got {0}")]
+    MeshScale(f64),
+    /// `mesh_scale` without a mesh.
+    #[error("mesh_scale needs a mesh")]
+    MeshScaleWithoutMesh,
+    /// The labelled shape is wrong.
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+    /// `holder = "free_form"` without a mesh.
+    #[error("holder = \"free_form\" needs a mesh to grow the shell on")]
+    FreeFormWithoutMesh,
+    /// `holder` names no holder type.
+    #[error(
+        "unknown holder '{0}'; use \"auto\", \"free_form\" or one of {kinds}",
+        kinds = crate::holders::HolderKind::ALL.map(|k| k.name()).join(", ")
+    )]
+    UnknownHolder(String),
+    /// A holder type named without a shape for it.
+    #[error("holder = \"{0}\" needs a labelled shape (or shape = \"detect\" to find one on the mesh)")]
+    HolderWithoutShape(String),
+    /// The holder type named does not fit the labelled shape.
+    #[error("holder '{holder}' does not fit a {shape}")]
+    HolderMisfit {
+        /// The holder type.
+        holder: String,
+        /// The shape's type name.
+        shape: &'static str,
+    },
+    /// `printed = true` without a mesh.
+    #[error("printed = true needs a mesh (the object itself is printed)")]
+    PrintedWithoutMesh,
+    /// A free direction is zero or not finite.
+    #[error("free direction {0:?} must be a non-zero finite vector")]
+    FreeDirection([f64; 3]),
+    /// A free motion is zero or not finite.
+    #[error("free motion {0:?} must be a non-zero finite twist")]
+    FreeMotion([f64; 6]),
+    /// `convex_hull` is a word other than "auto".
+    #[error("convex_hull must be \"auto\", true or false, got \"{0}\"")]
+    ConvexHull(String),
+    /// A split plane is not finite or has a zero normal.
+    #[error("split plane needs a finite point and a non-zero normal")]
+    SplitPlane,
+    /// `shell_thickness_mm` is below 0.8.
+    #[error("shell_thickness_mm must be at least 0.8 (two 0.4 mm perimeters), got {0}")]
+    ShellThickness(f64),
+    /// `clearance_mm` is negative or not finite.
+    #[error("clearance_mm must be non-negative, got {0}")]
+    Clearance(f64),
+    /// `holdability_threshold` is outside (0, 1].
+    #[error("holdability_threshold must be in (0, 1], got {0}")]
+    Holdability(f64),
+    /// An uncoverable normal region is degenerate.
+    #[error("uncoverable normal needs a non-zero normal and a finite within_deg")]
+    UncoverableNormal,
+    /// An uncoverable box is not finite or inside out.
+    #[error("uncoverable box needs finite min <= max")]
+    UncoverableBox,
+    /// `shape = "detect"` without a mesh.
+    #[error("shape = \"detect\" needs a mesh to find the shapes on")]
+    DetectWithoutMesh,
+    /// `shape = "detect"` on a printed or free-form object.
+    #[error("shape = \"detect\" finds areas for mechanical holders; it does not go with printed = true or holder = \"free_form\"")]
+    DetectNotMechanical,
+    /// The detection tolerance is not a positive length.
+    #[error("shape detect tolerance_mm must be a positive length in mm, got {0}")]
+    DetectTolerance(f64),
+    /// The detection angle is outside 1-60 degrees.
+    #[error("shape detect angle_deg must be between 1 and 60 degrees, got {0}")]
+    DetectAngle(f64),
+}
+
+/// What is wrong with a labelled shape.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ShapeError {
+    /// The point is not finite.
+    #[error("shape point must be finite")]
+    Point,
+    /// A direction is zero or not finite.
+    #[error("shape {name} {value:?} is degenerate: give a non-zero direction")]
+    Degenerate {
+        /// The field (`axis`, `normal`, ...).
+        name: &'static str,
+        /// Its value.
+        value: [f64; 3],
+    },
+    /// A size is not a positive length.
+    #[error("shape {name} must be a positive length, got {value}")]
+    NotPositive {
+        /// The field (`diameter`, `width`, ...).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A prism's width direction is parallel to its axis.
+    #[error("shape width_dir must not be parallel to axis")]
+    WidthAlongAxis,
+    /// A box edge's three directions are not different.
+    #[error("shape edge, outward and up must be three different directions")]
+    EdgeFrame,
 }
 
 fn default_units() -> LengthUnit {
@@ -434,10 +684,10 @@ pub fn load_job(path: &Path) -> Result<Job, JobError> {
     use crate::fsout::{read_regular_file, ReadError};
     let bytes = read_regular_file(path, MAX_JOB_BYTES).map_err(|e| match e {
         ReadError::Io(source) => JobError::Io { path: path.to_path_buf(), source },
-        other => JobError::Invalid { path: path.to_path_buf(), detail: format!("cannot read job file: {other}") },
+        reason => JobError::Unreadable { path: path.to_path_buf(), reason },
     })?;
     let text = String::from_utf8(bytes)
-        .map_err(|e| JobError::Invalid { path: path.to_path_buf(), detail: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()) })?;
+        .map_err(|e| JobError::NotUtf8 { path: path.to_path_buf(), byte: e.utf8_error().valid_up_to() })?;
     parse_job(&text, Some(path))
 }
 
@@ -445,7 +695,7 @@ pub fn load_job(path: &Path) -> Result<Job, JobError> {
 pub fn parse_job(text: &str, path: Option<&Path>) -> Result<Job, JobError> {
     let shown = path.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("<built-in job>"));
     if text.trim().is_empty() {
-        return Err(JobError::Invalid { path: shown, detail: "the job file is empty".into() });
+        return Err(JobError::Empty { path: shown });
     }
     let mut file: JobFile = toml::from_str(text)
         .map_err(|e| JobError::Syntax { path: shown.clone(), detail: e.to_string().trim_end().to_string() })?;
@@ -458,7 +708,7 @@ pub fn parse_job(text: &str, path: Option<&Path>) -> Result<Job, JobError> {
         }
     }
     normalise_directions(&mut file);
-    validate(&file).map_err(|detail| JobError::Invalid { path: shown.clone(), detail })?;
+    validate(&file).map_err(|problem| JobError::Invalid { path: shown.clone(), problem })?;
     Ok(Job { path: path.map(Path::to_path_buf), file })
 }
 
@@ -530,71 +780,59 @@ fn nonzero(v: &[f64; 3]) -> bool {
     unit_direction(v).is_some()
 }
 
-fn validate(f: &JobFile) -> Result<(), String> {
+fn validate(f: &JobFile) -> Result<(), JobValueError> {
     if !(f.safety_factor.is_finite() && f.safety_factor > 0.0) {
-        return Err(format!("safety_factor must be a positive number, got {}", f.safety_factor));
+        return Err(JobValueError::SafetyFactor(f.safety_factor));
     }
     if !finite(&f.gravity) || !nonzero(&f.gravity) {
-        return Err(format!("gravity must be a non-zero finite vector, got {:?}", f.gravity));
+        return Err(JobValueError::Gravity(f.gravity));
     }
     let (lo, hi) = SIGMA_RANGE_MPA;
     if !(f.material.sigma_max_mpa.is_finite() && f.material.sigma_max_mpa >= lo && f.material.sigma_max_mpa <= hi) {
-        return Err(format!(
-            "material.sigma_max_mpa = {} MPa is not the strength of a printable material; give one between {lo} and {hi} MPa (PLA is about 25 across layers)",
-            f.material.sigma_max_mpa
-        ));
+        return Err(JobValueError::Strength(f.material.sigma_max_mpa));
     }
     let (lo, hi) = DENSITY_RANGE_G_CM3;
     if !(f.material.density_g_cm3.is_finite() && f.material.density_g_cm3 >= lo && f.material.density_g_cm3 <= hi) {
-        return Err(format!(
-            "material.density_g_cm3 = {} is not a printable material's density; give one between {lo} and {hi} g/cm^3 (PLA is 1.24)",
-            f.material.density_g_cm3
-        ));
+        return Err(JobValueError::Density(f.material.density_g_cm3));
     }
     check_lengths(f)?;
     if f.output.candidates == 0 {
-        return Err("output.candidates must be at least 1".into());
+        return Err(JobValueError::NoCandidates);
     }
     if f.output.generated < f.output.candidates {
-        return Err(format!(
-            "output.generated ({}) must be at least output.candidates ({})",
-            f.output.generated, f.output.candidates
-        ));
+        return Err(JobValueError::TooFewGenerated { generated: f.output.generated, candidates: f.output.candidates });
     }
     if f.output.fragments < 3 {
-        return Err("output.fn must be at least 3".into());
+        return Err(JobValueError::TooFewFragments);
     }
     if let Some(c) = f.rod.count {
         if c == 0 {
-            return Err("rod.count must be at least 1".into());
+            return Err(JobValueError::NoRods);
         }
     }
     if let Some(r) = f.rod.min_radius {
         if !(r.is_finite() && r >= 0.0) {
-            return Err(format!("rod.min_radius must be a non-negative number, got {r}"));
+            return Err(JobValueError::RodMinRadius(r));
         }
     }
     let held = f.object.iter().filter(|o| o.role == Role::Held).count();
     let base = f.object.iter().filter(|o| o.role == Role::Base).count();
     if f.object.len() != 2 || held != 1 || base != 1 {
-        return Err(format!(
-            "a job needs exactly two [[object]] tables, one with role = \"held\" and one with role = \"base\" (found {} objects: {held} held, {base} base)",
-            f.object.len()
-        ));
+        return Err(JobValueError::Roles { objects: f.object.len(), held, base });
     }
     let printed = f.object.iter().filter(|o| o.printed).count();
     if printed > 1 {
-        return Err("at most one object may be printed = true (the connector needs something to hold)".into());
+        return Err(JobValueError::SeveralPrinted);
     }
     for (k, o) in f.object.iter().enumerate() {
-        validate_name(&o.name).map_err(|e| format!("object {} ([[object]] table {}): {e}", shown_name(&o.name), k + 1))?;
+        validate_name(&o.name).map_err(|problem| JobValueError::Name { shown: shown_name(&o.name), table: k + 1, problem })?;
     }
     let mut names = std::collections::HashSet::new();
     for o in &f.object {
         if !names.insert(o.name.as_str()) {
-            return Err(format!("two objects are named '{}'", o.name));
+            return Err(JobValueError::DuplicateName(o.name.clone()));
         }
-        validate_object(o).map_err(|e| format!("object '{}': {e}", o.name))?;
+        validate_object(o).map_err(|problem| JobValueError::Object { name: o.name.clone(), problem })?;
     }
     Ok(())
 }
@@ -611,26 +849,26 @@ fn shown_name(name: &str) -> String {
 
 /// An object name: not blank, at most [`MAX_NAME_CHARS`] characters, no control characters
 /// (newline, tab, NUL, ...). Any other Unicode text is fine: it is escaped wherever it is written.
-fn validate_name(name: &str) -> Result<(), String> {
+fn validate_name(name: &str) -> Result<(), NameError> {
     if name.trim().is_empty() {
-        return Err("name must not be empty".into());
+        return Err(NameError::Empty);
     }
     let n = name.chars().count();
     if n > MAX_NAME_CHARS {
-        return Err(format!("name is {n} characters long; use at most {MAX_NAME_CHARS}"));
+        return Err(NameError::TooLong(n));
     }
     if let Some(c) = name.chars().find(|c| c.is_control() || matches!(c, '\u{2028}' | '\u{2029}')) {
-        return Err(format!("name contains the control character {c:?}; use printable text (no newlines, tabs or NUL)"));
+        return Err(NameError::Control(c));
     }
     Ok(())
 }
 
 /// Every position and size of the job within [`MAX_LENGTH_MM`] (after units).
-fn check_lengths(f: &JobFile) -> Result<(), String> {
+fn check_lengths(f: &JobFile) -> Result<(), JobValueError> {
     let mm = f.units.to_mm();
-    let check = |what: &str, v: &[f64]| -> Result<(), String> {
+    let check = |what: &str, v: &[f64]| -> Result<(), JobValueError> {
         match v.iter().find(|x| x.is_finite() && x.abs() * mm > MAX_LENGTH_MM) {
-            Some(x) => Err(format!("{what}: {x} (job units) is farther than any printable part ({MAX_LENGTH_MM} mm); check the units")),
+            Some(&value) => Err(JobValueError::TooFar { field: what.to_string(), value }),
             None => Ok(()),
         }
     };
@@ -657,32 +895,30 @@ fn check_lengths(f: &JobFile) -> Result<(), String> {
     Ok(())
 }
 
-fn validate_object(o: &ObjectSection) -> Result<(), String> {
+fn validate_object(o: &ObjectSection) -> Result<(), ObjectError> {
     if !finite(&o.rotate_deg) || !finite(&o.translate) {
-        return Err("rotate_deg and translate must be finite numbers".into());
+        return Err(ObjectError::NonFinitePose);
     }
     match (o.role, o.mass_kg) {
-        (Role::Held, None) => return Err("the held object needs mass_kg".into()),
-        (Role::Held, Some(m)) if !(m.is_finite() && m > 0.0) => {
-            return Err(format!("mass_kg must be a positive number of kilograms, got {m}"))
-        }
-        (Role::Base, Some(_)) => return Err("mass_kg belongs to the held object only".into()),
+        (Role::Held, None) => return Err(ObjectError::NoMass),
+        (Role::Held, Some(m)) if !(m.is_finite() && m > 0.0) => return Err(ObjectError::BadMass(m)),
+        (Role::Base, Some(_)) => return Err(ObjectError::MassOnBase),
         _ => {}
     }
     if let Some(c) = o.center_of_mass {
         if !finite(&c) {
-            return Err("center_of_mass must be finite".into());
+            return Err(ObjectError::CentreOfMass);
         }
     }
     if o.mesh.is_none() && o.shape.is_none() {
-        return Err("needs a mesh, a shape, or both".into());
+        return Err(ObjectError::NoGeometry);
     }
     if let Some(k) = o.mesh_scale {
         if !(k.is_finite() && k > 0.0) {
-            return Err(format!("mesh_scale must be a positive number (the factor the mesh's coordinates are multiplied by), got {k}"));
+            return Err(ObjectError::MeshScale(k));
         }
         if o.mesh.is_none() {
-            return Err("mesh_scale needs a mesh".into());
+            return Err(ObjectError::MeshScaleWithoutMesh);
         }
     }
     match &o.shape {
@@ -694,22 +930,17 @@ fn validate_object(o: &ObjectSection) -> Result<(), String> {
         "auto" => {}
         "free_form" => {
             if o.mesh.is_none() {
-                return Err("holder = \"free_form\" needs a mesh to grow the shell on".into());
+                return Err(ObjectError::FreeFormWithoutMesh);
             }
         }
         name => {
-            let kind = crate::holders::HolderKind::from_name(name).ok_or_else(|| {
-                format!(
-                    "unknown holder '{name}'; use \"auto\", \"free_form\" or one of {}",
-                    crate::holders::HolderKind::ALL.map(|k| k.name()).join(", ")
-                )
-            })?;
+            let kind = crate::holders::HolderKind::from_name(name).ok_or_else(|| ObjectError::UnknownHolder(name.to_string()))?;
             match &o.shape {
-                None => return Err(format!("holder = \"{name}\" needs a labelled shape (or shape = \"detect\" to find one on the mesh)")),
+                None => return Err(ObjectError::HolderWithoutShape(name.to_string())),
                 Some(ShapeRequest::Given(shape)) => {
                     let shape_type = shape_type_name(shape);
                     if !crate::holders::applies_to(kind, shape_type) {
-                        return Err(format!("holder '{name}' does not fit a {shape_type}"));
+                        return Err(ObjectError::HolderMisfit { holder: name.to_string(), shape: shape_type });
                     }
                 }
                 Some(ShapeRequest::Detect(_)) => {}
@@ -718,49 +949,49 @@ fn validate_object(o: &ObjectSection) -> Result<(), String> {
         }
     }
     if o.printed && o.mesh.is_none() {
-        return Err("printed = true needs a mesh (the object itself is printed)".into());
+        return Err(ObjectError::PrintedWithoutMesh);
     }
     for d in &o.free_directions {
         if !finite(d) || !nonzero(d) {
-            return Err(format!("free direction {d:?} must be a non-zero finite vector"));
+            return Err(ObjectError::FreeDirection(*d));
         }
     }
     for m in &o.free_motions {
         if !finite(m) || m.iter().map(|x| x * x).sum::<f64>().sqrt() < 1e-9 {
-            return Err(format!("free motion {m:?} must be a non-zero finite twist"));
+            return Err(ObjectError::FreeMotion(*m));
         }
     }
     if let ConvexHullSetting::Word(w) = &o.convex_hull {
         if w != "auto" {
-            return Err(format!("convex_hull must be \"auto\", true or false, got \"{w}\""));
+            return Err(ObjectError::ConvexHull(w.clone()));
         }
     }
     for p in &o.split_planes {
         if !finite(&p.point) || !finite(&p.normal) || !nonzero(&p.normal) {
-            return Err("split plane needs a finite point and a non-zero normal".into());
+            return Err(ObjectError::SplitPlane);
         }
     }
     if !(o.shell_thickness_mm.is_finite() && o.shell_thickness_mm >= 0.8) {
-        return Err(format!("shell_thickness_mm must be at least 0.8 (two 0.4 mm perimeters), got {}", o.shell_thickness_mm));
+        return Err(ObjectError::ShellThickness(o.shell_thickness_mm));
     }
     if !(o.clearance_mm.is_finite() && o.clearance_mm >= 0.0) {
-        return Err(format!("clearance_mm must be non-negative, got {}", o.clearance_mm));
+        return Err(ObjectError::Clearance(o.clearance_mm));
     }
     if let Some(t) = o.holdability_threshold {
         if !(t.is_finite() && t > 0.0 && t <= 1.0) {
-            return Err(format!("holdability_threshold must be in (0, 1], got {t}"));
+            return Err(ObjectError::Holdability(t));
         }
     }
     for u in &o.uncoverable {
         match u {
             UncoverableSpec::Normal { normal, within_deg } => {
                 if !finite(normal) || !nonzero(normal) || !within_deg.is_finite() {
-                    return Err("uncoverable normal needs a non-zero normal and a finite within_deg".into());
+                    return Err(ObjectError::UncoverableNormal);
                 }
             }
             UncoverableSpec::Box { r#box } => {
                 if !finite(&r#box.min) || !finite(&r#box.max) || (0..3).any(|k| r#box.min[k] > r#box.max[k]) {
-                    return Err("uncoverable box needs finite min <= max".into());
+                    return Err(ObjectError::UncoverableBox);
                 }
             }
             UncoverableSpec::Triangles { .. } => {}
@@ -779,42 +1010,42 @@ pub fn shape_type_name(s: &ShapeSpec) -> &'static str {
     }
 }
 
-fn validate_detect(o: &ObjectSection, d: &DetectSpec) -> Result<(), String> {
+fn validate_detect(o: &ObjectSection, d: &DetectSpec) -> Result<(), ObjectError> {
     if o.mesh.is_none() {
-        return Err("shape = \"detect\" needs a mesh to find the shapes on".into());
+        return Err(ObjectError::DetectWithoutMesh);
     }
     if o.printed || o.holder == "free_form" {
-        return Err("shape = \"detect\" finds areas for mechanical holders; it does not go with printed = true or holder = \"free_form\"".into());
+        return Err(ObjectError::DetectNotMechanical);
     }
     if let Some(t) = d.tolerance_mm {
         if !(t.is_finite() && t > 0.0) {
-            return Err(format!("shape detect tolerance_mm must be a positive length in mm, got {t}"));
+            return Err(ObjectError::DetectTolerance(t));
         }
     }
     if let Some(a) = d.angle_deg {
         if !(a.is_finite() && (1.0..=60.0).contains(&a)) {
-            return Err(format!("shape detect angle_deg must be between 1 and 60 degrees, got {a}"));
+            return Err(ObjectError::DetectAngle(a));
         }
     }
     Ok(())
 }
 
-fn validate_shape(s: &ShapeSpec) -> Result<(), String> {
-    let dir = |name: &str, v: &[f64; 3]| -> Result<(), String> {
+fn validate_shape(s: &ShapeSpec) -> Result<(), ShapeError> {
+    let dir = |name: &'static str, v: &[f64; 3]| -> Result<(), ShapeError> {
         if !finite(v) || !nonzero(v) {
-            Err(format!("shape {name} {v:?} is degenerate: give a non-zero direction"))
+            Err(ShapeError::Degenerate { name, value: *v })
         } else {
             Ok(())
         }
     };
-    let pos = |name: &str, x: f64| -> Result<(), String> {
+    let pos = |name: &'static str, x: f64| -> Result<(), ShapeError> {
         if x.is_finite() && x > 0.0 {
             Ok(())
         } else {
-            Err(format!("shape {name} must be a positive length, got {x}"))
+            Err(ShapeError::NotPositive { name, value: x })
         }
     };
-    let point = |p: &[f64; 3]| if finite(p) { Ok(()) } else { Err("shape point must be finite".to_string()) };
+    let point = |p: &[f64; 3]| if finite(p) { Ok(()) } else { Err(ShapeError::Point) };
     match s {
         ShapeSpec::Cylinder { point: p, axis, diameter } => {
             point(p)?;
@@ -826,7 +1057,7 @@ fn validate_shape(s: &ShapeSpec) -> Result<(), String> {
             dir("axis", axis)?;
             dir("width_dir", width_dir)?;
             if parallel(axis, width_dir) {
-                return Err("shape width_dir must not be parallel to axis".into());
+                return Err(ShapeError::WidthAlongAxis);
             }
             pos("width", *width)?;
             pos("height", *height)
@@ -837,7 +1068,7 @@ fn validate_shape(s: &ShapeSpec) -> Result<(), String> {
             dir("outward", outward)?;
             dir("up", up)?;
             if parallel(edge, outward) || parallel(edge, up) || parallel(outward, up) {
-                return Err("shape edge, outward and up must be three different directions".into());
+                return Err(ShapeError::EdgeFrame);
             }
             pos("thickness", *thickness)
         }
@@ -930,6 +1161,22 @@ shape = { type = "cylinder", point = [0, 0, 0], axis = [0, 0, 1], diameter = 40 
         }
         let e = err(&GOOD.replace("role = \"base\"", "role = \"base\"\nmesh_scale = 2"));
         assert!(e.contains("mesh_scale needs a mesh"), "{e}");
+    }
+
+    #[test]
+    fn a_refused_value_is_a_typed_error_whose_message_names_file_object_and_key() {
+        let e = parse_job(&GOOD.replace("mass_kg = 0.3", "mass_kg = -2"), Some(Path::new("j.toml"))).unwrap_err();
+        assert!(
+            matches!(&e, JobError::Invalid { problem: JobValueError::Object { name, problem: ObjectError::BadMass(m) }, .. } if name == "can" && *m == -2.0),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "j.toml: object 'can': mass_kg must be a positive number of kilograms, got -2");
+        let e = parse_job(&GOOD.replace("axis = [0, 0, 1], diameter = 66", "axis = [0, 0, 0], diameter = 66"), None).unwrap_err();
+        assert!(
+            matches!(&e, JobError::Invalid { problem: JobValueError::Object { problem: ObjectError::Shape(ShapeError::Degenerate { name: "axis", .. }), .. }, .. }),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "<built-in job>: object 'can': shape axis [0.0, 0.0, 0.0] is degenerate: give a non-zero direction");
     }
 
     #[test]
