@@ -518,7 +518,7 @@ fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64)
             Some(a) => {
                 let (ok, why) = a.fitting(kinds);
                 if ok.is_empty() {
-                    reasons.extend(why);
+                    reasons.extend(why.iter().map(ToString::to_string));
                 } else {
                     areas.push(a);
                 }

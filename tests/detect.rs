@@ -419,7 +419,7 @@ fn a_short_tube_caps_the_clamp_width_and_refuses_holders_longer_than_it() {
     assert!((plan.aim.z - d.shape.point().z).abs() <= (hi - lo) / 2.0);
     let short = detect(&tube(Point3::origin(), Vector3::z(), 25.0, 11.0, 1.0));
     let area = AttachmentArea::detected(cylinders(&short)[0].0).unwrap();
-    let e = area.plan(HolderKind::StrapPipeClamp, &toward).unwrap_err();
+    let e = area.plan(HolderKind::StrapPipeClamp, &toward).unwrap_err().to_string();
     assert!(e.contains("less than the shortest strap_pipe_clamp (14.0 mm)"), "{e}");
 }
 

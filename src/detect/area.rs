@@ -65,6 +65,55 @@ pub struct HolderPlan {
     pub aim: Point3<f64>,
 }
 
+/// Why a holder of some kind does not fit an attachment area.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum AreaError {
+    /// The holder type grips another kind of shape.
+    #[error("{holder} does not fit a {shape}")]
+    WrongShape {
+        /// The holder type.
+        holder: &'static str,
+        /// The area's shape type.
+        shape: &'static str,
+    },
+    /// The usable stretch along the axis or edge is shorter than the shortest holder.
+    #[error("area {area} offers {room:.1} mm along its {along}, less than the shortest {holder} ({shortest:.1} mm)")]
+    TooShort {
+        /// The area's id.
+        area: String,
+        /// Its usable length (mm).
+        room: f64,
+        /// `axis` or `edge`.
+        along: &'static str,
+        /// The holder type.
+        holder: &'static str,
+        /// The shortest holder of that type (mm).
+        shortest: f64,
+    },
+    /// The board behind the edge is shallower than the toggle clamp's shortest reach.
+    #[error("area {area} is {depth:.1} mm deep, less than the toggle clamp's shortest reach ({reach:.1} mm)")]
+    TooShallow {
+        /// The area's id.
+        area: String,
+        /// The board's depth behind the edge (mm).
+        depth: f64,
+        /// The shortest reach (mm).
+        reach: f64,
+    },
+    /// The largest free disc of a plane is smaller than the smallest holder.
+    #[error("area {area}'s largest free disc is {room:.1} mm across, less than the smallest {holder} ({smallest:.1} mm)")]
+    DiscTooSmall {
+        /// The area's id.
+        area: String,
+        /// The disc's diameter (mm).
+        room: f64,
+        /// The holder type.
+        holder: &'static str,
+        /// The smallest holder of that type (mm).
+        smallest: f64,
+    },
+}
+
 /// The axis a holder slides along on `shape` (none for planes).
 fn slide_axis(shape: &Shape) -> Option<Vector3<f64>> {
     match shape {
@@ -128,9 +177,9 @@ impl AttachmentArea {
     }
 
     /// Bounds and aim for a holder of `kind` facing `toward`, or why the area is too small.
-    pub fn plan(&self, kind: HolderKind, toward: &Point3<f64>) -> Result<HolderPlan, String> {
+    pub fn plan(&self, kind: HolderKind, toward: &Point3<f64>) -> Result<HolderPlan, AreaError> {
         if !crate::holders::applies_to(kind, self.shape.type_name()) {
-            return Err(format!("{} does not fit a {}", kind.name(), self.shape.type_name()));
+            return Err(AreaError::WrongShape { holder: kind.name(), shape: self.shape.type_name() });
         }
         let (name, len) = length_param(kind);
         let Some((pmin, pmax)) = param_bounds(kind, name) else {
@@ -144,13 +193,13 @@ impl AttachmentArea {
                 // The largest parameter value whose length fits the room.
                 let fit = pmax.min(pmin + (room - len(pmin)));
                 if len(pmin) > room + 1e-9 {
-                    return Err(format!(
-                        "area {} offers {room:.1} mm along its {}, less than the shortest {} ({:.1} mm)",
-                        self.id,
-                        if matches!(self.shape, Shape::BoxEdge { .. }) { "edge" } else { "axis" },
-                        kind.name(),
-                        len(pmin)
-                    ));
+                    return Err(AreaError::TooShort {
+                        area: self.id.clone(),
+                        room,
+                        along: if matches!(self.shape, Shape::BoxEdge { .. }) { "edge" } else { "axis" },
+                        holder: kind.name(),
+                        shortest: len(pmin),
+                    });
                 }
                 if fit < pmax {
                     caps.push((name, fit));
@@ -165,7 +214,7 @@ impl AttachmentArea {
                     };
                     if let Some((rmin, rmax)) = param_bounds(kind, "reach") {
                         if back < rmin {
-                            return Err(format!("area {} is {back:.1} mm deep, less than the toggle clamp's shortest reach ({rmin:.1} mm)", self.id));
+                            return Err(AreaError::TooShallow { area: self.id.clone(), depth: back, reach: rmin });
                         }
                         if back < rmax {
                             caps.push(("reach", back));
@@ -177,12 +226,7 @@ impl AttachmentArea {
             (Reach::Disc { radius }, None) => {
                 let room = 2.0 * radius;
                 if len(pmin) > room + 1e-9 {
-                    return Err(format!(
-                        "area {}'s largest free disc is {room:.1} mm across, less than the smallest {} ({:.1} mm)",
-                        self.id,
-                        kind.name(),
-                        len(pmin)
-                    ));
+                    return Err(AreaError::DiscTooSmall { area: self.id.clone(), room, holder: kind.name(), smallest: len(pmin) });
                 }
                 let cap = pmax.min(room);
                 if cap < pmax {
@@ -195,12 +239,13 @@ impl AttachmentArea {
         Ok(HolderPlan { caps, aim })
     }
 
-    /// Where the optimised `design` sits: the aim for its actual length (a holder shorter than
-    /// the area slides towards `toward`; only along the axis, so its lever arm is unchanged).
-    pub fn settle(&self, design: &HolderDesign, toward: &Point3<f64>) -> Point3<f64> {
+    /// Where the optimised `design`, planned as `plan` towards `toward`, sits: the aim for its
+    /// actual length (a holder shorter than the area slides towards `toward`; only along the
+    /// axis, so its lever arm is unchanged); off an axis, the plan's aim.
+    pub fn settle(&self, design: &HolderDesign, plan: &HolderPlan, toward: &Point3<f64>) -> Point3<f64> {
         match (&self.reach, slide_axis(&self.shape)) {
             (Reach::Axial { lo, hi, .. }, Some(axis)) => slide_within(&self.shape.point(), &axis, *lo, *hi, holder_length(design), toward),
-            _ => self.plan(design.kind, toward).map(|p| p.aim).unwrap_or(*toward),
+            _ => plan.aim,
         }
     }
 
@@ -220,7 +265,7 @@ impl AttachmentArea {
     /// The holder kinds of `kinds` that fit this area whatever the other object's position
     /// (the length check; a toggle clamp's depth check needs the direction and is done in
     /// [`plan`](Self::plan)), and the reasons for the others that apply to its shape.
-    pub fn fitting(&self, kinds: &[HolderKind]) -> (Vec<HolderKind>, Vec<String>) {
+    pub fn fitting(&self, kinds: &[HolderKind]) -> (Vec<HolderKind>, Vec<AreaError>) {
         let mut ok = Vec::new();
         let mut why = Vec::new();
         let far = self.shape.point() + slide_axis(&self.shape).map(|a| perpendicular_pair(&a).0).unwrap_or_else(Vector3::zeros) * 1e3;

@@ -164,7 +164,7 @@ pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
     let (holders, too_small) = match AttachmentArea::detected(d) {
         Some(a) => {
             let (ok, why) = a.fitting(kinds);
-            (ok.into_iter().map(|k| k.name().to_string()).collect(), why)
+            (ok.into_iter().map(|k| k.name().to_string()).collect(), why.iter().map(ToString::to_string).collect())
         }
         None => (Vec::new(), vec![format!("the object's own surface stands in the way of a holder all along {}", d.id)]),
     };

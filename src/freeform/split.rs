@@ -13,7 +13,7 @@ use super::distance::{ActiveCells, TargetDistance};
 use super::snapfit::{engagement_probes, joint, SnapFitSize, SnapSite};
 use super::thicken::SolidError;
 use super::verify::{clearance_report, escape_distance, slides_out_with};
-use crate::manifold::Solid;
+use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{check, Aabb, Mesh};
 use nalgebra::{Matrix3, Point3, SymmetricEigen, Vector3};
 
@@ -184,7 +184,7 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
                 return Ok((half, m, d));
             }
             let cleared = clear_path(object, &half, &axis, opts.clearance_mm, wall_thickness(&ob, &m))
-                .map_err(|why| format!("plane {i}: part {k} cannot come off ({why})"))?;
+                .map_err(|why| format!("plane {i}: part {k} cannot come off ({})", crate::error::chain(&why)))?;
             let m = mesh_of(&cleared);
             Ok((cleared, m, axis))
         };
@@ -282,12 +282,26 @@ fn wall_inset(tree: &TriangleBvh, site: &SnapSite, normal: &Vector3<f64>, level:
 /// Most of a half may be cut away to clear its path; beyond this share it no longer holds.
 const MAX_CLEARED_SHARE: f64 = 0.5;
 
+/// Why a half's path off the object could not be cleared ([`clear_path`]).
+#[derive(Debug, thiserror::Error)]
+enum ClearPathError {
+    /// Building the keep-out region or cutting it from the half failed.
+    #[error("clearing its path along the normal failed")]
+    Geometry(#[source] ManifoldError),
+    /// Too much of the half would be cut away.
+    #[error("clearing its path along the normal would cut away {percent:.0}% of it")]
+    CutsTooMuch {
+        /// Share of the half's volume cut away, %.
+        percent: f64,
+    },
+}
+
 /// `part` without everything that would come within `clearance` of the object while the part
 /// moves off along `removal`: the object swept along `-removal` (the way it moves relative to
 /// the part), dilated by the clearance (plus a tenth of a millimetre for the mesher's chords),
 /// meshed near the part (whose walls are `wall` thick) on a 1 mm grid with vertices on the
 /// surface, and subtracted. Fails when nothing of the part, or less than half of it, is left.
-fn clear_path(object: &Mesh, part: &Solid, removal: &Vector3<f64>, clearance: f64, wall: f64) -> Result<Solid, String> {
+fn clear_path(object: &Mesh, part: &Solid, removal: &Vector3<f64>, clearance: f64, wall: f64) -> Result<Solid, ClearPathError> {
     let pm = part.to_mesh();
     let pb = part.bounds();
     let size = (pb.max - pb.min).norm();
@@ -320,18 +334,15 @@ fn clear_path(object: &Mesh, part: &Solid, removal: &Vector3<f64>, clearance: f6
     let mut cleared = part.clone();
     for shift in [0.0, 0.37, 0.61] {
         let b = Aabb { min: bounds.min - Vector3::new(1.0, 0.7, 0.4) * (shift * res), max: bounds.max };
-        let keepout = Solid::level_set_within(field, b, res, 0.0, super::thicken::vertex_tolerance(clearance)).map_err(|e| e.to_string())?;
-        cleared = if keepout.is_empty() { part.clone() } else { part.difference(&keepout).map_err(|e| e.to_string())? };
+        let keepout = Solid::level_set_within(field, b, res, 0.0, super::thicken::vertex_tolerance(clearance)).map_err(ClearPathError::Geometry)?;
+        cleared = if keepout.is_empty() { part.clone() } else { part.difference(&keepout).map_err(ClearPathError::Geometry)? };
         if check::inspect(&cleared.to_mesh()).problems().is_none() {
             break;
         }
     }
     let (before, after) = (part.volume(), cleared.volume());
     if cleared.is_empty() || after < (1.0 - MAX_CLEARED_SHARE) * before {
-        return Err(format!(
-            "clearing its path along the normal would cut away {:.0}% of it",
-            100.0 * (1.0 - after / before.max(1e-300))
-        ));
+        return Err(ClearPathError::CutsTooMuch { percent: 100.0 * (1.0 - after / before.max(1e-300)) });
     }
     Ok(cleared)
 }

@@ -8,7 +8,7 @@
 //! reported. An infeasible load is an error naming the binding constraint and the best safety
 //! factor the holder can reach.
 
-use super::rbf::GaussianRbf;
+use super::rbf::{GaussianRbf, RbfError};
 use super::table::{self, HolderSpec};
 use super::{volume, HolderKind};
 use crate::units::STANDARD_GRAVITY;
@@ -61,12 +61,15 @@ pub enum OptimizeError {
         asked: f64,
     },
     /// The table could not be interpolated.
-    #[error("{kind}: grip table: {detail}")]
+    #[error("{kind}: grip table data/grip/{kind}.csv: cannot interpolate its {column} column")]
     Table {
         /// Holder type name.
         kind: &'static str,
-        /// What is wrong.
-        detail: String,
+        /// `force_n` or `torque_nm`.
+        column: &'static str,
+        /// Why.
+        #[source]
+        source: RbfError,
     },
 }
 
@@ -135,7 +138,7 @@ struct Interpolants {
 }
 
 fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError> {
-    static CACHE: OnceLock<Vec<Result<Interpolants, String>>> = OnceLock::new();
+    static CACHE: OnceLock<Vec<Result<Interpolants, (&'static str, RbfError)>>> = OnceLock::new();
     let all = CACHE.get_or_init(|| {
         HolderKind::ALL
             .iter()
@@ -145,17 +148,17 @@ fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError
                 // The box of the interpolants: the fit range the samples cover (targets outside
                 // it are clamped and reported), and the declared parameter bounds.
                 let fit_n = s.fit.len();
-                let probe = GaussianRbf::fit(&g.points, &g.force_n).map_err(|e| e.to_string())?;
+                let probe = GaussianRbf::fit(&g.points, &g.force_n).map_err(|e| ("force_n", e))?;
                 let lo: Vec<f64> = (0..fit_n).map(|k| probe.range(k).0).chain(s.params.iter().map(|p| p.min)).collect();
                 let hi: Vec<f64> = (0..fit_n).map(|k| probe.range(k).1).chain(s.params.iter().map(|p| p.max)).collect();
-                let force = GaussianRbf::fit_in_box(&g.points, &g.force_n, &lo, &hi).map_err(|e| e.to_string())?;
-                let torque = GaussianRbf::fit_in_box(&g.points, &g.torque_nm, &lo, &hi).map_err(|e| e.to_string())?;
+                let force = GaussianRbf::fit_in_box(&g.points, &g.force_n, &lo, &hi).map_err(|e| ("force_n", e))?;
+                let torque = GaussianRbf::fit_in_box(&g.points, &g.torque_nm, &lo, &hi).map_err(|e| ("torque_nm", e))?;
                 Ok(Interpolants { force, torque })
             })
             .collect()
     });
     let i = HolderKind::ALL.iter().position(|&k| k == kind).expect("known kind");
-    all[i].as_ref().map_err(|detail| OptimizeError::Table { kind: kind.name(), detail: detail.clone() })
+    all[i].as_ref().map_err(|(column, source)| OptimizeError::Table { kind: kind.name(), column, source: source.clone() })
 }
 
 /// Grip force and torque interpolated at the full argument vector (fit + params); the flag says
@@ -343,5 +346,17 @@ fn infeasible(
         unit,
         best_safety_factor: best.0.max(0.0),
         asked: load.safety_factor,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_that_cannot_be_interpolated_names_its_file_and_keeps_the_cause() {
+        let e = OptimizeError::Table { kind: "snap_pipe_clamp", column: "force_n", source: RbfError::Singular };
+        assert!(std::error::Error::source(&e).is_some_and(|s| s.to_string().contains("singular")));
+        assert!(crate::error::chain(&e).starts_with("snap_pipe_clamp: grip table data/grip/snap_pipe_clamp.csv: cannot interpolate its force_n column: "));
     }
 }

@@ -12,7 +12,7 @@
 use nalgebra::{DMatrix, DVector};
 
 /// Why an interpolant could not be built.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
 pub enum RbfError {
     /// No sample rows.
     #[error("the grip table has no rows")]

@@ -101,6 +101,17 @@ pub enum SideError {
     },
 }
 
+/// Why one holder type could not be designed on one attachment area (a reason the side lists).
+#[derive(Debug, thiserror::Error)]
+enum AreaDesignError {
+    /// The area is too small for the holder, or of another shape.
+    #[error(transparent)]
+    Area(#[from] crate::detect::area::AreaError),
+    /// The optimiser found no design.
+    #[error(transparent)]
+    Optimize(#[from] OptimizeError),
+}
+
 /// Half length (mm) along the axis (or radius on a plane) over which a labelled shape is
 /// compared with the mesh at its point, before any holder is designed.
 const LABEL_PROBE_HALF_MM: f64 = 10.0;
@@ -113,7 +124,12 @@ fn kinds_for(o: &PlacedObject, shape: &Shape) -> Vec<HolderKind> {
 /// One holder of `kind` optimised on `area` of `o`, its anchor facing `toward`: the design, its
 /// pose and the shape with its point where the holder sits. A detected area caps the holder's
 /// length at the stretch it offers and slides the holder towards `toward` within it.
-fn design_on_area(scene: &Scene, area: &AttachmentArea, kind: HolderKind, toward: &Point3<f64>) -> Result<(HolderDesign, Matrix4<f64>, Shape), String> {
+fn design_on_area(
+    scene: &Scene,
+    area: &AttachmentArea,
+    kind: HolderKind,
+    toward: &Point3<f64>,
+) -> Result<(HolderDesign, Matrix4<f64>, Shape), AreaDesignError> {
     let plan = area.plan(kind, toward)?;
     let shape = area.shape_at(&plan.aim);
     let (pose, dims) = holder_frame(kind, &shape, &plan.aim);
@@ -124,10 +140,10 @@ fn design_on_area(scene: &Scene, area: &AttachmentArea, kind: HolderKind, toward
         .collect();
     let lever_mm = lever_arm_mm(kind, &pose, &scene.held.center_of_mass);
     let load = Load { mass_kg: scene.held.mass_kg, safety_factor: scene.settings.safety_factor, lever_mm };
-    let design = optimize::optimise_capped(kind, &fit, &load, scene.settings.seed, &plan.caps).map_err(|e: OptimizeError| e.to_string())?;
+    let design = optimize::optimise_capped(kind, &fit, &load, scene.settings.seed, &plan.caps)?;
     // A holder shorter than its area slides towards the other side, along the axis only (its
     // lever arm about that axis does not change).
-    let aim = area.settle(&design, toward);
+    let aim = area.settle(&design, &plan, toward);
     let shape = area.shape_at(&aim);
     let pose = holder_frame(kind, &shape, &aim).0;
     Ok((design, pose, shape))
@@ -147,7 +163,7 @@ pub fn mechanical_designs(scene: &Scene, o: &PlacedObject, toward: &Point3<f64>,
         }
     }
     let jobs: Vec<(&AttachmentArea, HolderKind)> = o.areas.iter().flat_map(|a| kinds_for(o, &a.shape).into_iter().map(move |k| (a, k))).collect();
-    let results: Vec<(HolderKind, &AttachmentArea, Result<(HolderDesign, Matrix4<f64>, Shape), String>)> =
+    let results: Vec<(HolderKind, &AttachmentArea, Result<(HolderDesign, Matrix4<f64>, Shape), AreaDesignError>)> =
         jobs.into_par_iter().map(|(area, kind)| (kind, area, design_on_area(scene, area, kind, toward))).collect();
     let several = o.areas.len() > 1;
     let mut out = Vec::new();
@@ -160,7 +176,7 @@ pub fn mechanical_designs(scene: &Scene, o: &PlacedObject, toward: &Point3<f64>,
                 let area = (area.id != AttachmentArea::LABELLED_ID).then(|| area.id.clone());
                 out.push(SideDesign::Mechanical { design, pose, shape, area });
             }
-            Err(e) => reasons.push(format!("{}{on}: {e}", kind.name())),
+            Err(e) => reasons.push(format!("{}{on}: {}", kind.name(), crate::error::chain(&e))),
         }
     }
     if out.is_empty() {
