@@ -64,11 +64,41 @@ pub enum SlicerError {
         /// The mesh file.
         mesh: String,
         /// The comment that was not found.
-        missing: String,
+        missing: MissingEstimate,
+    },
+    /// The G-code PrusaSlicer wrote could not be read back.
+    #[error("cannot read the G-code {PRUSA_SLICER} wrote for {mesh}")]
+    Gcode {
+        /// The mesh file.
+        mesh: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
     },
     /// A temporary folder could not be made.
     #[error("cannot create a temporary folder for the G-code: {0}")]
     Temp(std::io::Error),
+}
+
+/// An estimate comment missing from PrusaSlicer's G-code (or one whose value does not read),
+/// shown as the line that was looked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MissingEstimate {
+    /// No print time line.
+    #[error("; estimated printing time (normal mode) = ...")]
+    PrintTime,
+    /// The print time is not in `1d 2h 3m 4s` form.
+    #[error("; estimated printing time (normal mode) = <d h m s>")]
+    PrintTimeFormat,
+    /// No filament length line.
+    #[error("; filament used [mm] = ...")]
+    FilamentMm,
+    /// No filament volume line.
+    #[error("; filament used [cm3] = ...")]
+    FilamentCm3,
+    /// No filament mass line.
+    #[error("; filament used [g] = ...")]
+    FilamentG,
 }
 
 /// True when `prusa-slicer` can be started (`--help` exits cleanly).
@@ -159,7 +189,7 @@ pub fn slice_with(mesh_path: &Path, settings: &SliceSettings) -> Result<SliceEst
         let msg = if lines.is_empty() { format!("exit status {}", out.status) } else { lines.join(" | ") };
         return Err(failed(msg));
     }
-    let text = std::fs::read_to_string(&gcode).map_err(|e| failed(format!("cannot read its G-code: {e}")))?;
+    let text = std::fs::read_to_string(&gcode).map_err(|source| SlicerError::Gcode { mesh: shown.clone(), source })?;
     let mut est = parse_gcode_summary(&text).map_err(|missing| SlicerError::NoEstimate { mesh: shown.clone(), missing })?;
     est.manifold = manifold == "yes";
     est.open_edges = open_edges;
@@ -239,9 +269,9 @@ pub fn parse_duration(s: &str) -> Option<f64> {
     any.then_some(total)
 }
 
-/// Reads the estimate comments from PrusaSlicer G-code; `Err(line)` names the first one missing.
+/// Reads the estimate comments from PrusaSlicer G-code; the error names the first one missing.
 /// `manifold`, `open_edges` and `warnings` are left at their defaults.
-pub fn parse_gcode_summary(gcode: &str) -> Result<SliceEstimate, String> {
+pub fn parse_gcode_summary(gcode: &str) -> Result<SliceEstimate, MissingEstimate> {
     let mut time = None;
     let (mut mm, mut cm3, mut g) = (None, None, None);
     for l in gcode.lines().rev() {
@@ -259,14 +289,14 @@ pub fn parse_gcode_summary(gcode: &str) -> Result<SliceEstimate, String> {
             break;
         }
     }
-    let t = time.ok_or("; estimated printing time (normal mode) = ...")?;
-    let secs = parse_duration(&t).ok_or("; estimated printing time (normal mode) = <d h m s>")?;
+    let t = time.ok_or(MissingEstimate::PrintTime)?;
+    let secs = parse_duration(&t).ok_or(MissingEstimate::PrintTimeFormat)?;
     Ok(SliceEstimate {
         print_time_s: secs,
         print_time_text: t,
-        filament_mm: mm.ok_or("; filament used [mm] = ...")?,
-        filament_cm3: cm3.ok_or("; filament used [cm3] = ...")?,
-        filament_g: g.ok_or("; filament used [g] = ...")?,
+        filament_mm: mm.ok_or(MissingEstimate::FilamentMm)?,
+        filament_cm3: cm3.ok_or(MissingEstimate::FilamentCm3)?,
+        filament_g: g.ok_or(MissingEstimate::FilamentG)?,
         manifold: false,
         open_edges: None,
         mesh_volume_mm3: None,
@@ -324,6 +354,6 @@ mod tests {
         assert_eq!(e.print_time_s, 3600.0 + 825.0);
         assert_eq!((e.filament_mm, e.filament_cm3, e.filament_g), (1491.16, 3.59, 4.45));
         let no_time = g.replace("estimated printing time", "time");
-        assert!(parse_gcode_summary(&no_time).unwrap_err().contains("estimated printing time"));
+        assert!(parse_gcode_summary(&no_time).unwrap_err().to_string().contains("estimated printing time"));
     }
 }

@@ -77,14 +77,51 @@ pub enum MeshError {
         /// Its size and the limit.
         detail: String,
     },
-    /// Writing failed.
-    #[error("{path}: cannot write mesh: {detail}")]
+    /// The 3MF package could not be put together.
+    #[error("{path}: cannot write mesh")]
+    Package {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong (boxed: it is rare, and every error that carries a mesh error stays
+        /// small).
+        #[source]
+        source: Box<ThreeMfError>,
+    },
+    /// Writing the file failed (or it exists and `force` was not given).
+    #[error("{path}: cannot write mesh")]
     Write {
         /// The file.
         path: PathBuf,
-        /// What went wrong.
-        detail: String,
+        /// What went wrong (boxed, as above).
+        #[source]
+        source: Box<crate::fsout::OutputError>,
     },
+}
+
+/// Why a 3MF package could not be put together in memory.
+#[derive(Debug, thiserror::Error)]
+pub enum ThreeMfError {
+    /// The zip writer refused a part.
+    #[error("cannot add {part} to the 3MF package")]
+    Start {
+        /// The part's name in the package.
+        part: &'static str,
+        /// The zip writer's error.
+        #[source]
+        source: zip::result::ZipError,
+    },
+    /// A part's bytes could not be written.
+    #[error("cannot write {part} into the 3MF package")]
+    Body {
+        /// The part's name in the package.
+        part: &'static str,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The package's central directory could not be written.
+    #[error("cannot finish the 3MF package")]
+    Finish(#[source] zip::result::ZipError),
 }
 
 fn lower_ext(path: &Path) -> String {
@@ -595,14 +632,14 @@ fn threemf_transform(m: &Matrix4<f64>) -> String {
 
 /// Encodes a mesh as a 3MF package (one object, unit millimeter), from the same triangle list
 /// as [`stl_bytes`].
-pub fn threemf_bytes(mesh: &Mesh) -> Result<Vec<u8>, String> {
+pub fn threemf_bytes(mesh: &Mesh) -> Result<Vec<u8>, ThreeMfError> {
     threemf_objects_bytes(&[ThreeMfObject { name: "connector".into(), mesh, transform: Matrix4::identity(), material: None }])
 }
 
 /// Encodes several named objects as one 3MF package (unit millimeter): one `<object>` each
 /// (its triangles cleaned by [`clean::for_writing`]), one build item each with its transform,
 /// and the materials as 3MF base materials.
-pub fn threemf_objects_bytes(objects: &[ThreeMfObject]) -> Result<Vec<u8>, String> {
+pub fn threemf_objects_bytes(objects: &[ThreeMfObject]) -> Result<Vec<u8>, ThreeMfError> {
     use std::fmt::Write as _;
     let cleaned: Vec<Mesh> = objects.iter().map(|o| clean::for_writing(o.mesh)).collect();
     let mut materials: Vec<&str> = Vec::new();
@@ -656,24 +693,26 @@ pub fn threemf_objects_bytes(objects: &[ThreeMfObject]) -> Result<Vec<u8>, Strin
     model.push_str(" </build>\n</model>\n");
     let content_types = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Types xmlns=\"http://schemas.openxmlformats.org/package/2006/content-types\"><Default Extension=\"rels\" ContentType=\"application/vnd.openxmlformats-package.relationships+xml\"/><Default Extension=\"model\" ContentType=\"application/vnd.ms-package.3dmanufacturing-3dmodel+xml\"/></Types>\n";
     let rels = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Relationships xmlns=\"http://schemas.openxmlformats.org/package/2006/relationships\"><Relationship Target=\"/3D/3dmodel.model\" Id=\"rel0\" Type=\"http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel\"/></Relationships>\n";
-    let mut buf = std::io::Cursor::new(Vec::new());
-    {
-        let mut zw = zip::ZipWriter::new(&mut buf);
-        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-        for (name, body) in [("[Content_Types].xml", content_types), ("_rels/.rels", rels), ("3D/3dmodel.model", model.as_str())] {
-            zw.start_file(name, opts).map_err(|e| e.to_string())?;
-            zw.write_all(body.as_bytes()).map_err(|e| e.to_string())?;
-        }
-        zw.finish().map_err(|e| e.to_string())?;
+    let parts = [("[Content_Types].xml", content_types), ("_rels/.rels", rels), ("3D/3dmodel.model", model.as_str())];
+    Ok(zip_package(std::io::Cursor::new(Vec::new()), &parts)?.into_inner())
+}
+
+/// Writes `parts` (name in the package, text) deflated into a zip package on `out`.
+fn zip_package<W: Write + std::io::Seek>(out: W, parts: &[(&'static str, &str)]) -> Result<W, ThreeMfError> {
+    let mut zw = zip::ZipWriter::new(out);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for &(part, body) in parts {
+        zw.start_file(part, opts).map_err(|source| ThreeMfError::Start { part, source })?;
+        zw.write_all(body.as_bytes()).map_err(|source| ThreeMfError::Body { part, source })?;
     }
-    Ok(buf.into_inner())
+    zw.finish().map_err(ThreeMfError::Finish)
 }
 
 /// Writes several named objects as one 3MF package atomically ([`threemf_objects_bytes`]);
 /// refuses to replace an existing file unless `force`.
 pub fn save_3mf_objects(objects: &[ThreeMfObject], path: &Path, force: bool) -> Result<(), MeshError> {
-    let bytes = threemf_objects_bytes(objects).map_err(|detail| MeshError::Write { path: path.to_path_buf(), detail })?;
-    crate::fsout::write_atomic(path, &bytes, force).map_err(|e| MeshError::Write { path: path.to_path_buf(), detail: e.to_string() })
+    let bytes = threemf_objects_bytes(objects).map_err(|e| MeshError::Package { path: path.to_path_buf(), source: Box::new(e) })?;
+    crate::fsout::write_atomic(path, &bytes, force).map_err(|e| MeshError::Write { path: path.to_path_buf(), source: Box::new(e) })
 }
 
 /// Encodes a mesh as OBJ text (1-based indices; a units comment in the header).
@@ -695,12 +734,11 @@ pub fn obj_bytes(mesh: &Mesh, comment: &str) -> Vec<u8> {
 pub fn save(mesh: &Mesh, path: &Path, force: bool) -> Result<(), MeshError> {
     let bytes = match lower_ext(path).as_str() {
         "stl" => stl_bytes(mesh),
-        "3mf" => threemf_bytes(mesh).map_err(|detail| MeshError::Write { path: path.to_path_buf(), detail })?,
+        "3mf" => threemf_bytes(mesh).map_err(|e| MeshError::Package { path: path.to_path_buf(), source: Box::new(e) })?,
         "obj" => obj_bytes(mesh, ""),
         _ => return Err(MeshError::UnsupportedFormat { path: path.to_path_buf() }),
     };
-    crate::fsout::write_atomic(path, &bytes, force)
-        .map_err(|e| MeshError::Write { path: path.to_path_buf(), detail: e.to_string() })
+    crate::fsout::write_atomic(path, &bytes, force).map_err(|e| MeshError::Write { path: path.to_path_buf(), source: Box::new(e) })
 }
 
 #[cfg(test)]
@@ -813,5 +851,41 @@ mod tests {
         }
         let e = load(&p).unwrap_err().to_string();
         assert!(e.contains("pipe.stl") && e.contains("FIFO"), "{e}");
+    }
+
+    /// A sink that refuses every write, as a full disk does.
+    #[derive(Debug)]
+    struct FullDisk;
+
+    impl Write for FullDisk {
+        fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+            Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "no space left on the test device"))
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl std::io::Seek for FullDisk {
+        fn seek(&mut self, _: std::io::SeekFrom) -> std::io::Result<u64> {
+            Ok(0)
+        }
+    }
+
+    #[test]
+    fn a_failed_3mf_write_keeps_the_io_error_in_its_source_chain() {
+        let e = zip_package(FullDisk, &[("3D/3dmodel.model", "<model/>")]).unwrap_err();
+        let e = MeshError::Package { path: PathBuf::from("parts/print.3mf"), source: Box::new(e) };
+        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(&e);
+        let mut io = None;
+        while let Some(c) = cause {
+            io = io.or(c.downcast_ref::<std::io::Error>());
+            cause = c.source();
+        }
+        let io = io.expect("the chain reaches the io error");
+        assert_eq!(io.kind(), std::io::ErrorKind::StorageFull);
+        let text = crate::error::chain(&e);
+        assert!(text.starts_with("parts/print.3mf: cannot write mesh: "), "{text}");
+        assert!(text.contains("3D/3dmodel.model") && text.contains("no space left on the test device"), "{text}");
     }
 }

@@ -53,7 +53,7 @@ pub fn slice_candidates(root: &Path, density_of: &(dyn Fn(&str) -> f64 + Sync), 
                 .flat_map(move |p| p.parts.iter().map(move |part| (i, part.name.clone(), part.file.clone(), part.material.clone(), part.needs_support)))
         })
         .collect();
-    let results: Vec<(usize, String, Result<PartEstimate, String>)> = jobs
+    let results: Vec<(usize, String, Result<PartEstimate, slicer::SlicerError>)> = jobs
         .par_iter()
         .map(|(i, name, file, material, supports)| {
             let settings = SliceSettings { density_g_cm3: density_of(material), supports: *supports };
@@ -65,8 +65,7 @@ pub fn slice_candidates(root: &Path, density_of: &(dyn Fn(&str) -> f64 + Sync), 
                     print_time_text: e.print_time_text,
                     filament_mm: e.filament_mm,
                     filament_g: e.filament_g,
-                })
-                .map_err(|e| e.to_string());
+                });
             (*i, material.clone(), r)
         })
         .collect();
@@ -90,7 +89,7 @@ pub fn slice_candidates(root: &Path, density_of: &(dyn Fn(&str) -> f64 + Sync), 
                     *est.filament_g_by_material.entry(material.clone()).or_insert(0.0) += e.filament_g;
                     est.parts.push(e.clone());
                 }
-                Err(why) => est.failures.push(why.clone()),
+                Err(why) => est.failures.push(crate::error::chain(why)),
             }
         }
         p.estimate = Some(est);
