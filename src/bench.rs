@@ -89,34 +89,8 @@ pub fn run(quick: bool, detect_only: bool) -> Result<()> {
 
 /// A closed box of `size` (mm) with about `n` triangles, for timing detection without files.
 pub fn bench_box(size: [f64; 3], n: usize) -> crate::mesh::Mesh {
-    use crate::mesh::Mesh;
-    use nalgebra::{Point3, Vector3};
     let area = 2.0 * (size[0] * size[1] + size[1] * size[2] + size[0] * size[2]);
-    let h = (2.0 * area / n as f64).sqrt();
-    let mut m = Mesh::default();
-    for k in 0..3 {
-        for s in [-1.0, 1.0] {
-            let n = Vector3::ith(k, s);
-            let (a, b) = (Vector3::ith((k + 1) % 3, 1.0), Vector3::ith((k + 2) % 3, s));
-            let (la, lb) = (size[(k + 1) % 3], size[(k + 2) % 3]);
-            let (na, nb) = (((la / h).ceil() as usize).max(1), ((lb / h).ceil() as usize).max(1));
-            let c = Point3::from(n * (size[k] / 2.0));
-            let base = m.vertices.len() as u32;
-            for j in 0..=nb {
-                for i in 0..=na {
-                    m.vertices.push(c + a * ((i as f64 / na as f64 - 0.5) * la) + b * ((j as f64 / nb as f64 - 0.5) * lb));
-                }
-            }
-            let id = |i: usize, j: usize| base + (j * (na + 1) + i) as u32;
-            for j in 0..nb {
-                for i in 0..na {
-                    m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                    m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-                }
-            }
-        }
-    }
-    m.weld(1e-6)
+    crate::mesh::Mesh::gridded_box(size, (2.0 * area / n as f64).sqrt())
 }
 
 /// Shape detection (`src/detect/`): the shared peg, potted-meat can and boot (10k triangles, at

@@ -334,17 +334,19 @@ pub fn detect(mesh_path: &Path, units: &str, tolerance: Option<f64>, angle: f64,
                 d.residual_max_mm,
                 100.0 * d.fit_fraction
             );
-            if let Some(u) = e.usable_mm {
-                info += &format!(", usable {:.1} mm", u[1] - u[0]);
-            }
-            if let Some(a) = e.arc_deg {
-                info += &format!(", arc {a:.0} deg");
-            }
-            if let Some(dp) = e.depth_mm {
-                info += &format!(", {dp:.0} mm deep");
-            }
-            if let Some(u) = e.usable_diameter_mm {
-                info += &format!(", free disc D{u:.0}");
+            match &e.extent {
+                describe::ExtentEntry::Axial { usable_mm, arc_deg, depth_mm, .. } => {
+                    if let Some(u) = usable_mm {
+                        info += &format!(", usable {:.1} mm", u[1] - u[0]);
+                    }
+                    if let Some(a) = arc_deg {
+                        info += &format!(", arc {a:.0} deg");
+                    }
+                    if let Some(dp) = depth_mm {
+                        info += &format!(", {dp:.0} mm deep");
+                    }
+                }
+                describe::ExtentEntry::Planar { usable_diameter_mm: u, .. } => info += &format!(", free disc D{u:.0}"),
             }
             if !d.faces.is_empty() {
                 info += &format!(", faces {}", d.faces.join(" "));

@@ -81,19 +81,7 @@ fn half_tube(c: Point3<f64>, axis: Vector3<f64>, d: f64, l: f64, h: f64) -> Mesh
 
 /// A closed box of `size` (x, y, z) centred on the origin, edges about `h` mm, then `pose`d.
 fn cuboid(size: [f64; 3], h: f64, pose: &Matrix4<f64>) -> Mesh {
-    let mut faces = Vec::new();
-    for k in 0..3 {
-        for s in [-1.0, 1.0] {
-            let n = Vector3::ith(k, s);
-            // In-plane axes a, b with a x b = n.
-            let (a, b) = (Vector3::ith((k + 1) % 3, 1.0), Vector3::ith((k + 2) % 3, s));
-            let (la, lb) = (size[(k + 1) % 3], size[(k + 2) % 3]);
-            let (na, nb) = (((la / h).ceil() as usize).max(1), ((lb / h).ceil() as usize).max(1));
-            let c = Point3::from(n * (size[k] / 2.0));
-            faces.push(grid(na, nb, |u, v| c + a * ((u - 0.5) * la) + b * ((v - 0.5) * lb)));
-        }
-    }
-    welded(faces).transformed(pose)
+    Mesh::gridded_box(size, h).transformed(pose)
 }
 
 /// A UV sphere of diameter `d`, edges about `h` mm.

@@ -10,7 +10,7 @@
 //! times as deep as it is thick (a squatter block is a rectangular prism, found as one).
 
 use super::sampling::{mean_along, range_along};
-use super::PlaneFace;
+use super::{FaceFit, PlaneFace};
 use nalgebra::{Point3, Vector3};
 
 /// Smallest depth of a board behind its edge, in thicknesses.
@@ -19,8 +19,9 @@ pub const MIN_DEPTH_RATIO: f64 = 2.0;
 /// A board edge found from three faces.
 #[derive(Clone, Debug)]
 pub struct EdgeFit {
-    /// Indices of the faces (top, bottom, edge face) in the list given.
-    pub faces: [usize; 3],
+    /// The faces (top, bottom, edge face), the length of the edge where all three are present
+    /// (centred on `point`) and their residuals.
+    pub fit: FaceFit<3>,
     /// On the edge face, mid-thickness, at the middle of the edge's extent.
     pub point: Point3<f64>,
     /// Unit direction the edge runs.
@@ -31,14 +32,8 @@ pub struct EdgeFit {
     pub up: Vector3<f64>,
     /// Board thickness (mm).
     pub thickness: f64,
-    /// Length of the edge where all three faces are present (mm), centred on `point`.
-    pub length: f64,
     /// How far both faces reach back from the edge (mm).
     pub depth: f64,
-    /// RMS distance of the faces' corner points to their face in the joint model (mm).
-    pub residual_rms: f64,
-    /// Largest such distance (mm).
-    pub residual_max: f64,
 }
 
 /// Every board edge the faces form (see the module doc).
@@ -91,27 +86,8 @@ pub fn find_edges(faces: &[PlaneFace], parallel_cos: f64, epsilon: f64) -> Vec<E
                     continue;
                 }
                 let point = o + up * (0.5 * (oi + oj)) + outward * ok + edge * (0.5 * (lo + hi));
-                let (mut ss, mut sw, mut mx) = (0.0, 0.0, 0.0f64);
-                for (f, d, off) in [(i, up, oi), (j, up, oj), (k, outward, ok)] {
-                    for (p, wt) in &faces[f].corners {
-                        let e = (p - o).dot(&d) - off;
-                        ss += wt * e * e;
-                        sw += wt;
-                        mx = mx.max(e.abs());
-                    }
-                }
-                out.push(EdgeFit {
-                    faces: [i, j, k],
-                    point,
-                    edge,
-                    outward,
-                    up,
-                    thickness: t,
-                    length: hi - lo,
-                    depth,
-                    residual_rms: (ss / sw.max(1e-300)).sqrt(),
-                    residual_max: mx,
-                });
+                let (residual_rms, residual_max) = super::joint_residuals(faces, &[(i, up, oi), (j, up, oj), (k, outward, ok)]);
+                out.push(EdgeFit { fit: FaceFit { faces: [i, j, k], length: hi - lo, residual_rms, residual_max }, point, edge, outward, up, thickness: t, depth });
             }
         }
     }
@@ -120,7 +96,8 @@ pub fn find_edges(faces: &[PlaneFace], parallel_cos: f64, epsilon: f64) -> Vec<E
     let score = |e: &EdgeFit| (e.up.z, e.up.y, e.up.x);
     let mut kept: Vec<EdgeFit> = Vec::new();
     for e in out {
-        match kept.iter().position(|q| q.faces[2] == e.faces[2] && q.faces[0] == e.faces[1] && q.faces[1] == e.faces[0]) {
+        let [top, bottom, face] = e.fit.faces;
+        match kept.iter().position(|q| q.fit.faces == [bottom, top, face]) {
             Some(s) => {
                 if score(&e) > score(&kept[s]) {
                     kept[s] = e;

@@ -10,6 +10,7 @@
 use super::extent::PlaneRegion;
 use super::sampling::element_samples;
 use super::surface::Surface;
+use crate::scene::Shape;
 use nalgebra::{Point3, Vector3};
 
 /// How far out from its shape a holder reaches (mm): the thickest ring wall, jaw or cup.
@@ -47,67 +48,43 @@ pub fn longest_free(lo: f64, hi: f64, mut blocked: Vec<f64>, pad: f64) -> Option
     best
 }
 
-/// Axial positions (from `point` along unit `axis`) blocked around a cylinder of `radius`:
-/// probes between `margin` and [`ENVELOPE_MM`] outside it.
-pub fn blocked_around_cylinder(probes: &[Point3<f64>], point: &Point3<f64>, axis: &Vector3<f64>, radius: f64, margin: f64) -> Vec<f64> {
-    probes
-        .iter()
-        .filter_map(|p| {
-            let d = p - point;
-            let t = d.dot(axis);
-            let out = (d - axis * t).norm() - radius;
-            (out > margin && out < ENVELOPE_MM).then_some(t)
-        })
-        .collect()
-}
-
-/// Axial positions blocked around a rectangular bar (centre `point`, unit `axis`, unit
-/// `width_dir`, `width` x `height`).
-pub fn blocked_around_prism(
-    probes: &[Point3<f64>],
-    point: &Point3<f64>,
-    axis: &Vector3<f64>,
-    width_dir: &Vector3<f64>,
-    width: f64,
-    height: f64,
-    margin: f64,
-) -> Vec<f64> {
-    let h = axis.cross(width_dir);
-    probes
-        .iter()
-        .filter_map(|p| {
-            let d = p - point;
-            let (x, y) = (d.dot(width_dir).abs() - width / 2.0, d.dot(&h).abs() - height / 2.0);
-            let out = (x.max(0.0).powi(2) + y.max(0.0).powi(2)).sqrt() + x.max(y).min(0.0);
-            (out > margin && out < ENVELOPE_MM).then_some(d.dot(axis))
-        })
-        .collect()
-}
-
-/// Positions along a board edge (`point` mid-thickness on the edge, unit `edge`, `outward`,
-/// `up`, `thickness`) blocked for jaws reaching `depth` back over both faces.
-#[allow(clippy::too_many_arguments)]
-pub fn blocked_along_edge(
-    probes: &[Point3<f64>],
-    point: &Point3<f64>,
-    edge: &Vector3<f64>,
-    outward: &Vector3<f64>,
-    up: &Vector3<f64>,
-    thickness: f64,
-    depth: f64,
-    margin: f64,
-) -> Vec<f64> {
-    probes
-        .iter()
-        .filter_map(|p| {
-            let d = p - point;
-            let (along, across) = (d.dot(outward), d.dot(up).abs() - thickness / 2.0);
+/// Positions along the axis or edge of `shape` (offsets from its point) of the probes that stand
+/// in a holder's way: between `margin` and [`ENVELOPE_MM`] outside a cylinder or a bar; over a
+/// board's faces as far back as jaws reaching `board_depth`, or in front of its edge face. A
+/// plane has no axis ([`block_plane`] blocks its cells): none.
+pub fn blocked_along(probes: &[Point3<f64>], shape: &Shape, board_depth: f64, margin: f64) -> Vec<f64> {
+    let along = |point: &Point3<f64>, axis: &Vector3<f64>, blocks: &dyn Fn(&Vector3<f64>) -> bool| -> Vec<f64> {
+        probes
+            .iter()
+            .filter_map(|p| {
+                let d = p - point;
+                blocks(&d).then(|| d.dot(axis))
+            })
+            .collect()
+    };
+    match shape {
+        Shape::Cylinder { point, axis, diameter } => along(point, axis, &|d| in_envelope((d - axis * d.dot(axis)).norm() - diameter / 2.0, margin)),
+        Shape::RectPrism { point, axis, width_dir, width, height } => {
+            let h = axis.cross(width_dir);
+            along(point, axis, &|d| {
+                let (x, y) = (d.dot(width_dir).abs() - width / 2.0, d.dot(&h).abs() - height / 2.0);
+                in_envelope((x.max(0.0).powi(2) + y.max(0.0).powi(2)).sqrt() + x.max(y).min(0.0), margin)
+            })
+        }
+        Shape::BoxEdge { point, edge, outward, up, thickness } => along(point, edge, &|d| {
+            let (out, across) = (d.dot(outward), d.dot(up).abs() - thickness / 2.0);
             // Above / below the faces within reach, or in front of the edge face.
-            let over_faces = along > -depth && along < ENVELOPE_MM && across > margin && across < ENVELOPE_MM;
-            let in_front = along > margin && along < ENVELOPE_MM && across <= margin;
-            (over_faces || in_front).then_some(d.dot(edge))
-        })
-        .collect()
+            let over_faces = out > -board_depth && out < ENVELOPE_MM && in_envelope(across, margin);
+            let in_front = in_envelope(out, margin) && across <= margin;
+            over_faces || in_front
+        }),
+        Shape::Plane { .. } => Vec::new(),
+    }
+}
+
+/// True when a probe `out` mm outside a surface lies between `margin` and [`ENVELOPE_MM`].
+fn in_envelope(out: f64, margin: f64) -> bool {
+    out > margin && out < ENVELOPE_MM
 }
 
 /// Marks the cells of a plane's region that a probe stands in front of (between `margin` and

@@ -131,24 +131,9 @@ pub struct ShapeEntry {
     pub residual_max_mm: f64,
     /// Fraction of the surface in the shape's region that fits it.
     pub fit_fraction: f64,
-    /// Length where it is that shape (axis and edge shapes), centred on `point` (mm).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub length_mm: Option<f64>,
-    /// The stretch a holder can reach, as offsets from `point` along the axis or edge (mm).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub usable_mm: Option<[f64; 2]>,
-    /// Arc a cylinder covers (degrees).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub arc_deg: Option<f64>,
-    /// How far a board reaches back from its edge (mm).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub depth_mm: Option<f64>,
-    /// A plane's footprint (mm).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub size_mm: Option<[f64; 2]>,
-    /// A plane's largest free disc, centred on `point` (mm).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub usable_diameter_mm: Option<f64>,
+    /// Where it is that shape and what a holder can use of it.
+    #[serde(flatten)]
+    pub extent: ExtentEntry,
     /// Ids of the planes a prism or edge is made of.
     #[serde(default)]
     pub faces: Vec<String>,
@@ -157,6 +142,34 @@ pub struct ShapeEntry {
     /// Why the other holder types of its shape do not fit.
     #[serde(default)]
     pub too_small: Vec<String>,
+}
+
+/// The extent fields of a [`ShapeEntry`] (written inline, rounded): an axis or edge shape's
+/// length, usable stretch, arc and depth, or a plane's footprint and free disc.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ExtentEntry {
+    /// A cylinder, bar or board edge.
+    Axial {
+        /// Length where it is that shape, centred on `point` (mm).
+        length_mm: f64,
+        /// The stretch a holder can reach, as offsets from `point` along the axis or edge (mm).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        usable_mm: Option<[f64; 2]>,
+        /// Arc a cylinder covers (degrees).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        arc_deg: Option<f64>,
+        /// How far a board reaches back from its edge (mm).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        depth_mm: Option<f64>,
+    },
+    /// A plane.
+    Planar {
+        /// Its footprint (mm).
+        size_mm: [f64; 2],
+        /// Its largest free disc, centred on `point` (mm).
+        usable_diameter_mm: f64,
+    },
 }
 
 /// The report entry of a detected shape; `kinds` are the holder types the object may use.
@@ -168,20 +181,18 @@ pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
         }
         None => (Vec::new(), vec![format!("the object's own surface stands in the way of a holder all along {}", d.id)]),
     };
-    let (mut length_mm, mut usable_mm, mut arc_deg, mut depth_mm, mut size_mm, mut usable_diameter_mm) = (None, None, None, None, None, None);
-    match &d.extent {
-        Extent::Axial { length_mm: l, usable_mm: u, arc_deg: a, depth_mm: dp } => {
-            length_mm = Some(round(*l, 3));
+    let extent = match &d.extent {
+        Extent::Axial { length_mm, usable_mm, arc_deg, depth_mm } => ExtentEntry::Axial {
+            length_mm: round(*length_mm, 3),
             // Rounded inwards: a holder sized to the printed numbers fits.
-            usable_mm = u.map(|[x, y]| [(x * 1e3).ceil() / 1e3, (y * 1e3).floor() / 1e3]);
-            arc_deg = a.map(|x| round(x, 1));
-            depth_mm = dp.map(|x| round(x, 3));
+            usable_mm: usable_mm.map(|[x, y]| [(x * 1e3).ceil() / 1e3, (y * 1e3).floor() / 1e3]),
+            arc_deg: arc_deg.map(|x| round(x, 1)),
+            depth_mm: depth_mm.map(|x| round(x, 3)),
+        },
+        Extent::Planar { size_mm, usable_diameter_mm } => {
+            ExtentEntry::Planar { size_mm: [round(size_mm[0], 3), round(size_mm[1], 3)], usable_diameter_mm: (usable_diameter_mm * 1e3).floor() / 1e3 }
         }
-        Extent::Planar { size_mm: s, usable_diameter_mm: u } => {
-            size_mm = Some([round(s[0], 3), round(s[1], 3)]);
-            usable_diameter_mm = Some((u * 1e3).floor() / 1e3);
-        }
-    }
+    };
     ShapeEntry {
         id: d.id.clone(),
         kind: d.shape.type_name().to_string(),
@@ -191,12 +202,7 @@ pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
         residual_rms_mm: round(d.residual_rms_mm, 4),
         residual_max_mm: round(d.residual_max_mm, 4),
         fit_fraction: round(d.fit_fraction, 4),
-        length_mm,
-        usable_mm,
-        arc_deg,
-        depth_mm,
-        size_mm,
-        usable_diameter_mm,
+        extent,
         faces: d.faces.clone(),
         holders,
         too_small,
@@ -206,4 +212,40 @@ pub fn entry(d: &DetectedShape, kinds: &[HolderKind]) -> ShapeEntry {
 /// Every detected shape's entry.
 pub fn entries(det: &Detection, kinds: &[HolderKind]) -> Vec<ShapeEntry> {
     det.shapes.iter().map(|d| entry(d, kinds)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The extent is written inline as before it had a type of its own: an axial shape's keys
+    /// without a plane's, absent options left out, and read back to the same entry.
+    #[test]
+    fn extent_fields_are_written_inline_and_read_back() {
+        let axial = ExtentEntry::Axial { length_mm: 88.0, usable_mm: Some([-40.0, 40.0]), arc_deg: None, depth_mm: None };
+        let planar = ExtentEntry::Planar { size_mm: [120.0, 80.0], usable_diameter_mm: 64.5 };
+        for (extent, keys) in [(axial, vec!["length_mm", "usable_mm"]), (planar, vec!["size_mm", "usable_diameter_mm"])] {
+            let entry = ShapeEntry {
+                id: "d1".into(),
+                kind: "cylinder".into(),
+                shape: spec_of(&Shape::Cylinder { point: nalgebra::Point3::origin(), axis: nalgebra::Vector3::z(), diameter: 22.0 }),
+                toml: String::new(),
+                area_mm2: 1.0,
+                residual_rms_mm: 0.0,
+                residual_max_mm: 0.0,
+                fit_fraction: 1.0,
+                extent,
+                faces: Vec::new(),
+                holders: Vec::new(),
+                too_small: Vec::new(),
+            };
+            let v = serde_json::to_value(&entry).unwrap();
+            let o = v.as_object().unwrap();
+            let extent_keys: Vec<&str> =
+                ["length_mm", "usable_mm", "arc_deg", "depth_mm", "size_mm", "usable_diameter_mm"].into_iter().filter(|k| o.contains_key(*k)).collect();
+            assert_eq!(extent_keys, keys, "{v}");
+            assert!(!o.contains_key("extent"), "{v}");
+            assert_eq!(serde_json::from_value::<ShapeEntry>(v).unwrap(), entry);
+        }
+    }
 }

@@ -15,7 +15,7 @@
 use super::sampling::samples;
 use super::surface::Surface;
 use crate::geom::perpendicular_pair;
-use nalgebra::{Matrix3, Point3, Vector3};
+use nalgebra::{Point3, SMatrix, SVector, Vector3};
 
 /// Angular sectors around a cylinder's axis.
 pub const SECTORS: usize = 36;
@@ -138,22 +138,10 @@ pub fn cylinder_profile(s: &Surface, elements: &[u32], point: &Point3<f64>, axis
     // The radial residual's quadratic trend along the axis, over the extent.
     let half = 0.5 * (end - start);
     let mid = 0.5 * (start + end);
-    let mut ata = Matrix3::zeros();
-    let mut atb = Vector3::zeros();
-    for &t in elements {
-        for c in s.corner_points(t as usize) {
-            let d = c - point;
-            let ta = d.dot(axis);
-            if ta < start || ta > end {
-                continue;
-            }
-            let res = (d - axis * ta).norm() - radius;
-            let x = (ta - mid) / half.max(1e-9);
-            let row = Vector3::new(1.0, x, x * x);
-            ata += row * row.transpose();
-            atb += row * res;
-        }
-    }
+    let (ata, atb) = axial_normal_equations(s, elements, point, axis, (start, end), |q, ta| {
+        let x = (ta - mid) / half.max(1e-9);
+        (Vector3::new(1.0, x, x * x), q.norm() - radius)
+    });
     let taper_mm = match ata.cholesky() {
         Some(ch) => {
             let c = ch.solve(&atb);
@@ -173,22 +161,10 @@ pub fn cylinder_profile(s: &Surface, elements: &[u32], point: &Point3<f64>, axis
     // Out of round: the residual's harmonics around the axis (the first absorbs an off-centre
     // axis, the second is the oval).
     let (u, v) = perpendicular_pair(axis);
-    let mut ata6 = nalgebra::SMatrix::<f64, 5, 5>::zeros();
-    let mut atb6 = nalgebra::SVector::<f64, 5>::zeros();
-    for &t in elements {
-        for c in s.corner_points(t as usize) {
-            let d = c - point;
-            let ta = d.dot(axis);
-            if ta < start || ta > end {
-                continue;
-            }
-            let q = d - axis * ta;
-            let phi = q.dot(&v).atan2(q.dot(&u));
-            let row = nalgebra::SVector::<f64, 5>::from([1.0, phi.cos(), phi.sin(), (2.0 * phi).cos(), (2.0 * phi).sin()]);
-            ata6 += row * row.transpose();
-            atb6 += row * (q.norm() - radius);
-        }
-    }
+    let (ata6, atb6) = axial_normal_equations(s, elements, point, axis, (start, end), |q, _| {
+        let phi = q.dot(&v).atan2(q.dot(&u));
+        (SVector::<f64, 5>::from([1.0, phi.cos(), phi.sin(), (2.0 * phi).cos(), (2.0 * phi).sin()]), q.norm() - radius)
+    });
     let ovality_mm = match ata6.cholesky() {
         Some(ch) => {
             let c = ch.solve(&atb6);
@@ -197,6 +173,34 @@ pub fn cylinder_profile(s: &Surface, elements: &[u32], point: &Point3<f64>, axis
         None => 0.0,
     };
     AxialProfile { start, end, arc_deg, taper_mm, area: inside, sectors, ovality_mm }
+}
+
+/// Least-squares normal equations `(A^T A, A^T b)` over the corner points of `elements` whose
+/// coordinate along unit `axis` from `point` lies in `start..=end`: `row(q, ta)` gives a corner's
+/// row of `A` and its entry of `b` from its offset `q` off the axis and its axial coordinate `ta`.
+fn axial_normal_equations<const N: usize>(
+    s: &Surface,
+    elements: &[u32],
+    point: &Point3<f64>,
+    axis: &Vector3<f64>,
+    (start, end): (f64, f64),
+    row: impl Fn(&Vector3<f64>, f64) -> (SVector<f64, N>, f64),
+) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+    let mut ata = SMatrix::<f64, N, N>::zeros();
+    let mut atb = SVector::<f64, N>::zeros();
+    for &t in elements {
+        for c in s.corner_points(t as usize) {
+            let d = c - point;
+            let ta = d.dot(axis);
+            if ta < start || ta > end {
+                continue;
+            }
+            let (r, b) = row(&(d - axis * ta), ta);
+            ata += r * r.transpose();
+            atb += r * b;
+        }
+    }
+    (ata, atb)
 }
 
 /// How much a plane's surface bulges: the peak-to-peak swing, over its own corner points, of the

@@ -455,7 +455,7 @@ pub fn detect_shapes(mesh: &Mesh, opts: &DetectOptions) -> Result<Detection, Det
                     })
                     .map(|t| s.area[t])
                     .sum();
-                let blocked = clearance::blocked_around_cylinder(&probes, &centre, &axis, radius, margin);
+                let blocked = clearance::blocked_along(&probes, &Shape::Cylinder { point: centre, axis, diameter: 2.0 * radius }, 0.0, margin);
                 let usable = clearance::longest_free(-half, half, blocked, 0.5 * s.median_edge);
                 shapes.push((
                     DetectedShape {
@@ -481,7 +481,7 @@ pub fn detect_shapes(mesh: &Mesh, opts: &DetectOptions) -> Result<Detection, Det
     lap("planes and cylinders");
     let parallel_cos = PARALLEL_DEG.to_radians().cos();
     for p in prism::find_prisms(&faces, parallel_cos, epsilon) {
-        let half = 0.5 * p.length;
+        let half = 0.5 * p.fit.length;
         let hdir = p.axis.cross(&p.width_dir);
         let sd = |c: &Point3<f64>| {
             let d = c - p.point;
@@ -490,51 +490,21 @@ pub fn detect_shapes(mesh: &Mesh, opts: &DetectOptions) -> Result<Detection, Det
         };
         let inside = |c: &Point3<f64>| (c - p.point).dot(&p.axis).abs() <= half;
         let band = region_band.max(0.1 * p.width.min(p.height));
-        let region_area: f64 = (0..s.len()).filter(|&t| inside(&s.centroid[t]) && sd(&s.centroid[t]).abs() <= band).map(|t| s.area[t]).sum();
-        let fit_area: f64 =
-            p.faces.iter().flat_map(|&f| faces[f].inliers.iter()).filter(|&&t| inside(&s.centroid[t as usize])).map(|&t| s.area[t as usize]).sum();
-        let blocked = clearance::blocked_around_prism(&probes, &p.point, &p.axis, &p.width_dir, p.width, p.height, margin);
-        let usable = clearance::longest_free(-half, half, blocked, 0.5 * s.median_edge);
-        shapes.push((
-            DetectedShape {
-                id: String::new(),
-                shape: Shape::RectPrism { point: p.point, axis: p.axis, width_dir: p.width_dir, width: p.width, height: p.height },
-                area_mm2: fit_area,
-                residual_rms_mm: p.residual_rms,
-                residual_max_mm: p.residual_max,
-                fit_fraction: (fit_area / region_area.max(fit_area)).min(1.0),
-                extent: Extent::Axial { length_mm: p.length, usable_mm: usable.map(|(a, b)| [a, b]), arc_deg: None, depth_mm: None },
-                faces: Vec::new(),
-            },
-            p.faces.iter().map(|&f| face_shape[f]).collect(),
-        ));
+        let shape = Shape::RectPrism { point: p.point, axis: p.axis, width_dir: p.width_dir, width: p.width, height: p.height };
+        let found = composite_shape(&s, &faces, &p.fit, shape, (&probes, margin), None, |c| inside(c) && sd(c).abs() <= band, inside);
+        shapes.push((found, p.fit.faces.iter().map(|&f| face_shape[f]).collect()));
     }
     lap("prisms");
     for e in box_edge::find_edges(&faces, parallel_cos, epsilon) {
-        let half = 0.5 * e.length;
+        let half = 0.5 * e.fit.length;
         let m = region_band.max(0.1 * e.thickness);
         let in_zone = |c: &Point3<f64>| {
             let d = c - e.point;
             d.dot(&e.edge).abs() <= half && d.dot(&e.outward) >= -e.depth && d.dot(&e.outward) <= m && d.dot(&e.up).abs() <= e.thickness / 2.0 + m
         };
-        let region_area: f64 = (0..s.len()).filter(|&t| in_zone(&s.centroid[t])).map(|t| s.area[t]).sum();
-        let fit_area: f64 =
-            e.faces.iter().flat_map(|&f| faces[f].inliers.iter()).filter(|&&t| in_zone(&s.centroid[t as usize])).map(|&t| s.area[t as usize]).sum();
-        let blocked = clearance::blocked_along_edge(&probes, &e.point, &e.edge, &e.outward, &e.up, e.thickness, e.depth, margin);
-        let usable = clearance::longest_free(-half, half, blocked, 0.5 * s.median_edge);
-        shapes.push((
-            DetectedShape {
-                id: String::new(),
-                shape: Shape::BoxEdge { point: e.point, edge: e.edge, outward: e.outward, up: e.up, thickness: e.thickness },
-                area_mm2: fit_area,
-                residual_rms_mm: e.residual_rms,
-                residual_max_mm: e.residual_max,
-                fit_fraction: (fit_area / region_area.max(fit_area)).min(1.0),
-                extent: Extent::Axial { length_mm: e.length, usable_mm: usable.map(|(a, b)| [a, b]), arc_deg: None, depth_mm: Some(e.depth) },
-                faces: Vec::new(),
-            },
-            e.faces.iter().map(|&f| face_shape[f]).collect(),
-        ));
+        let shape = Shape::BoxEdge { point: e.point, edge: e.edge, outward: e.outward, up: e.up, thickness: e.thickness };
+        let found = composite_shape(&s, &faces, &e.fit, shape, (&probes, margin), Some(e.depth), in_zone, in_zone);
+        shapes.push((found, e.fit.faces.iter().map(|&f| face_shape[f]).collect()));
     }
     lap("edges");
     // Largest first; ids in that order; composites name their faces.
@@ -575,12 +545,68 @@ pub fn detect_shapes(mesh: &Mesh, opts: &DetectOptions) -> Result<Detection, Det
 
 /// Weighted RMS and largest absolute value of `distance` over weighted points.
 fn residuals(points: &[(Point3<f64>, f64)], distance: impl Fn(&Point3<f64>) -> f64) -> (f64, f64) {
+    weighted_rms_and_max(points.iter().map(|(p, k)| (distance(p), *k)))
+}
+
+/// Weighted RMS and largest distance of the corners of the listed faces to their planes in a
+/// joint model: `(face, unit normal, offset of the plane from the origin along it)` each.
+pub fn joint_residuals(faces: &[PlaneFace], planes: &[(usize, Vector3<f64>, f64)]) -> (f64, f64) {
+    let o = Point3::origin();
+    weighted_rms_and_max(planes.iter().flat_map(|&(f, d, off)| faces[f].corners.iter().map(move |(p, w)| ((p - o).dot(&d) - off, *w))))
+}
+
+/// Weighted RMS and largest absolute value of `(distance, weight)` pairs.
+fn weighted_rms_and_max(distances: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
     let (mut ss, mut w, mut mx) = (0.0, 0.0, 0.0f64);
-    for (p, k) in points {
-        let d = distance(p);
+    for (d, k) in distances {
         ss += k * d * d;
         w += k;
         mx = mx.max(d.abs());
     }
     ((ss / w.max(1e-300)).sqrt(), mx)
+}
+
+/// The faces a shape made of several planes (a bar, a board edge) was found from, and how well
+/// they fit it.
+#[derive(Clone, Debug)]
+pub struct FaceFit<const N: usize> {
+    /// Indices of the faces in the list they were found in.
+    pub faces: [usize; N],
+    /// Length where all the faces are present, centred on the shape's point (mm).
+    pub length: f64,
+    /// RMS distance of the faces' corner points to their face in the joint model (mm).
+    pub residual_rms: f64,
+    /// Largest such distance (mm).
+    pub residual_max: f64,
+}
+
+/// The detected shape `shape` made of `fit`'s faces: its area is that of its faces' elements
+/// whose centroid `on_fit` accepts, its fit fraction that area over all the surface whose
+/// centroid `in_region` accepts; its usable stretch is what `probes` leave free (`blocking`:
+/// the probes and their margin); `depth` is a board's depth behind its edge.
+fn composite_shape<const N: usize>(
+    s: &Surface,
+    faces: &[PlaneFace],
+    fit: &FaceFit<N>,
+    shape: Shape,
+    (probes, margin): (&[Point3<f64>], f64),
+    depth: Option<f64>,
+    in_region: impl Fn(&Point3<f64>) -> bool,
+    on_fit: impl Fn(&Point3<f64>) -> bool,
+) -> DetectedShape {
+    let region_area: f64 = (0..s.len()).filter(|&t| in_region(&s.centroid[t])).map(|t| s.area[t]).sum();
+    let fit_area: f64 = fit.faces.iter().flat_map(|&f| faces[f].inliers.iter()).filter(|&&t| on_fit(&s.centroid[t as usize])).map(|&t| s.area[t as usize]).sum();
+    let half = 0.5 * fit.length;
+    let blocked = clearance::blocked_along(probes, &shape, depth.unwrap_or(0.0), margin);
+    let usable = clearance::longest_free(-half, half, blocked, 0.5 * s.median_edge);
+    DetectedShape {
+        id: String::new(),
+        shape,
+        area_mm2: fit_area,
+        residual_rms_mm: fit.residual_rms,
+        residual_max_mm: fit.residual_max,
+        fit_fraction: (fit_area / region_area.max(fit_area)).min(1.0),
+        extent: Extent::Axial { length_mm: fit.length, usable_mm: usable.map(|(a, b)| [a, b]), arc_deg: None, depth_mm: depth },
+        faces: Vec::new(),
+    }
 }

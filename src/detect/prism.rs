@@ -10,30 +10,25 @@
 //! all four faces are present.
 
 use super::sampling::{mean_along, range_along};
-use super::PlaneFace;
+use super::{FaceFit, PlaneFace};
 use nalgebra::{Point3, Vector3};
 
 /// A bar found from four faces.
 #[derive(Clone, Debug)]
 pub struct PrismFit {
-    /// Indices of the faces (+w, -w, +h, -h) in the list given.
-    pub faces: [usize; 4],
+    /// The faces (+w, -w, +h, -h), the axial extent where all four are present
+    /// ([-length/2, length/2] from `point`) and their residuals.
+    pub fit: FaceFit<4>,
+    /// Size along `width_dir` (mm).
+    pub width: f64,
+    /// Size along `axis x width_dir` (mm).
+    pub height: f64,
     /// Centre of the cross-section, at the middle of the axial extent.
     pub point: Point3<f64>,
     /// Unit axis.
     pub axis: Vector3<f64>,
     /// Unit width direction.
     pub width_dir: Vector3<f64>,
-    /// Size along `width_dir` (mm).
-    pub width: f64,
-    /// Size along `axis x width_dir` (mm).
-    pub height: f64,
-    /// Axial extent where all four faces are present (mm from `point`): [-length/2, length/2].
-    pub length: f64,
-    /// RMS distance of the faces' corner points to their face in the joint model (mm).
-    pub residual_rms: f64,
-    /// Largest such distance (mm).
-    pub residual_max: f64,
 }
 
 /// Every bar the faces form (see the module doc); normals count as parallel within the angle
@@ -80,27 +75,9 @@ pub fn find_prisms(faces: &[PlaneFace], parallel_cos: f64, epsilon: f64) -> Vec<
                 continue;
             }
             let point = o + w * (0.5 * (oi + oj)) + h * (0.5 * (ok + ol)) + axis * (0.5 * (lo + hi));
-            let (mut ss, mut sw, mut mx) = (0.0, 0.0, 0.0f64);
-            for (f, d, off) in [(i, w, oi), (j, w, oj), (k, h, ok), (l, h, ol)] {
-                for (p, wt) in &faces[f].corners {
-                    let e = (p - o).dot(&d) - off;
-                    ss += wt * e * e;
-                    sw += wt;
-                    mx = mx.max(e.abs());
-                }
-            }
-            let fit = PrismFit {
-                faces: [i, j, k, l],
-                point,
-                axis,
-                width_dir: w,
-                width,
-                height,
-                length: hi - lo,
-                residual_rms: (ss / sw.max(1e-300)).sqrt(),
-                residual_max: mx,
-            };
-            let face_area = |p: &PrismFit| p.faces.iter().map(|&f| faces[f].area).sum::<f64>();
+            let (residual_rms, residual_max) = super::joint_residuals(faces, &[(i, w, oi), (j, w, oj), (k, h, ok), (l, h, ol)]);
+            let fit = PrismFit { fit: FaceFit { faces: [i, j, k, l], length: hi - lo, residual_rms, residual_max }, width, height, point, axis, width_dir: w };
+            let face_area = |p: &PrismFit| p.fit.faces.iter().map(|&f| faces[f].area).sum::<f64>();
             // One bar per axis and size: keep the one made of the most face area.
             let same = out.iter().position(|q| {
                 q.axis.dot(&fit.axis).abs() > parallel_cos && {

@@ -275,6 +275,37 @@ impl Mesh {
         out
     }
 
+    /// A closed box of `size` (x, y, z, mm) centred on the origin, each face a grid of cells
+    /// with edges of about `h` mm (two triangles a cell, outward oriented), welded.
+    pub fn gridded_box(size: [f64; 3], h: f64) -> Mesh {
+        let mut m = Mesh::default();
+        for k in 0..3 {
+            for s in [-1.0, 1.0] {
+                let n = Vector3::ith(k, s);
+                // In-plane axes a, b with a x b = n.
+                let (a, b) = (Vector3::ith((k + 1) % 3, 1.0), Vector3::ith((k + 2) % 3, s));
+                let (la, lb) = (size[(k + 1) % 3], size[(k + 2) % 3]);
+                let (na, nb) = (((la / h).ceil() as usize).max(1), ((lb / h).ceil() as usize).max(1));
+                let c = Point3::from(n * (size[k] / 2.0));
+                let base = m.vertices.len() as u32;
+                for j in 0..=nb {
+                    for i in 0..=na {
+                        m.vertices.push(c + a * ((i as f64 / na as f64 - 0.5) * la) + b * ((j as f64 / nb as f64 - 0.5) * lb));
+                    }
+                }
+                let id = |i: usize, j: usize| base + (j * (na + 1) + i) as u32;
+                for j in 0..nb {
+                    for i in 0..na {
+                        m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                        m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                    }
+                }
+            }
+        }
+        let diagonal = Vector3::from(size).norm();
+        m.weld(1e-7 * diagonal)
+    }
+
     /// Merges vertices closer than `tol` (grid hashing) and drops triangles that collapse.
     pub fn weld(&self, tol: f64) -> Mesh {
         use std::collections::HashMap;
