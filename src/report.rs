@@ -305,11 +305,11 @@ pub struct MechanicalReport {
     pub params: NamedValues,
     /// V(x), the analytic printed volume (mm^3).
     pub volume_mm3: f64,
-    /// Interpolated grip force (N).
+    /// Interpolated grip force (N), at most the largest in the holder's grip table.
     pub grip_force_n: f64,
     /// s*m*g (N).
     pub required_force_n: f64,
-    /// Interpolated grip torque (N*m).
+    /// Interpolated grip torque (N*m), at most the largest in the holder's grip table.
     pub grip_torque_nm: f64,
     /// s*l*m*g (N*m).
     pub required_torque_nm: f64,
@@ -320,7 +320,8 @@ pub struct MechanicalReport {
     /// labelled shape.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub area: Option<String>,
-    /// The target lay outside the grip table and was clamped.
+    /// The target lay outside the grip table and was clamped, or the interpolated grip exceeded
+    /// the table's largest and was capped to it (the warnings say which).
     pub clamped: bool,
     /// Notes (clamping).
     pub warnings: Vec<String>,

@@ -166,6 +166,29 @@ fn a_rising_load_never_shrinks_the_optimised_holder_and_always_meets_it() {
     }
 }
 
+/// Input that broke it: the demo's snap pipe clamp was designed and reported with 64 N of grip
+/// force, its table's largest being 23.6 N.
+#[test]
+fn the_demo_holders_promise_no_more_grip_than_their_tables() {
+    let scene = autoconnect::scene::build_scene(&autoconnect::examples::demo_job()).unwrap();
+    let mut warnings = Vec::new();
+    let sides = autoconnect::holders::sides::design_sides(&scene, &mut warnings, &autoconnect::progress::Progress::new(false)).unwrap();
+    let mut holders = 0;
+    for side in sides.iter().flatten() {
+        let autoconnect::holders::sides::SideDesign::Mechanical { design, .. } = side else { continue };
+        let (force_max, torque_max) = optimize::table_grip_max(design.kind).unwrap();
+        assert!(design.grip_force_n <= force_max, "{}: {} N > {force_max} N", design.kind.name(), design.grip_force_n);
+        assert!(design.grip_torque_nm <= torque_max, "{}: {} N*m > {torque_max} N*m", design.kind.name(), design.grip_torque_nm);
+        assert!(design.grip_force_n >= design.required_force_n && design.grip_torque_nm >= design.required_torque_nm);
+        holders += 1;
+    }
+    assert!(holders > 0);
+    // A capped grip is reported as clamped, with the interpolated value, in the run's warnings.
+    for w in warnings.iter().filter(|w| w.contains("more than the largest grip")) {
+        assert!(w.contains("(clamped)"), "{w}");
+    }
+}
+
 #[test]
 fn optimisation_is_deterministic_for_a_seed() {
     let (fit, load) = autoconnect::bench::typical_case(HolderKind::SnapPipeClamp);

@@ -5,8 +5,14 @@
 //! The fit arguments (pipe diameter, bar size, board thickness) are fixed to the target's
 //! dimensions; only the design parameters move. Grip comes from Gaussian-RBF interpolants of
 //! the holder's table ([`super::rbf`]); a target outside the table's range is clamped there and
-//! reported. An infeasible load is an error naming the binding constraint and the best safety
-//! factor the holder can reach.
+//! reported. The interpolants extrapolate (log space, affine tail) into corners of the design
+//! box no sample reaches, so G_force and G_torque are capped at the largest force and torque
+//! the table holds, in the constraints and in the reported numbers alike: the model never
+//! promises more grip than was measured. A value below the table's smallest is kept as it is
+//! (raising it would promise grip a thinner design than any sample may not have). A design
+//! whose interpolated grip was capped is marked clamped, with a warning giving both values.
+//! An infeasible load is an error naming the binding constraint and the best safety factor the
+//! holder can reach.
 
 use super::rbf::{GaussianRbf, RbfError};
 use super::table::{self, HolderSpec};
@@ -107,17 +113,18 @@ pub struct HolderDesign {
     pub params: Vec<(String, f64)>,
     /// Printed volume from the analytic model (mm^3).
     pub volume_mm3: f64,
-    /// Interpolated grip force (N).
+    /// Interpolated grip force (N), at most the largest force in the grip table.
     pub grip_force_n: f64,
     /// s*m*g (N).
     pub required_force_n: f64,
-    /// Interpolated grip torque (N*m).
+    /// Interpolated grip torque (N*m), at most the largest torque in the grip table.
     pub grip_torque_nm: f64,
     /// s*l*m*g (N*m).
     pub required_torque_nm: f64,
     /// The lever arm l the torque was sized for (mm).
     pub lever_arm_mm: f64,
-    /// True when the target lay outside the grip table's range and was clamped.
+    /// True when the target lay outside the grip table's range and was clamped, or the
+    /// interpolated grip exceeded the table's largest and was capped to it.
     pub clamped: bool,
     /// Human-readable notes (clamping).
     pub warnings: Vec<String>,
@@ -132,9 +139,35 @@ impl HolderDesign {
     }
 }
 
+/// A holder's grip model: the interpolants of its table and the largest grip the table holds.
 struct Interpolants {
     force: GaussianRbf,
     torque: GaussianRbf,
+    /// The table's largest force (N): G_force never reports more.
+    force_max: f64,
+    /// The table's largest torque (N*m): G_torque never reports more.
+    torque_max: f64,
+}
+
+/// `value` capped at `max` (a NaN stays NaN, so it never passes as grip).
+fn at_most(value: f64, max: f64) -> f64 {
+    if value > max {
+        max
+    } else {
+        value
+    }
+}
+
+impl Interpolants {
+    /// G_force at the full argument vector (fit + params), capped at the table's largest force.
+    fn force(&self, args: &[f64]) -> f64 {
+        at_most(self.force.eval(args).value, self.force_max)
+    }
+
+    /// G_torque at the full argument vector, capped at the table's largest torque.
+    fn torque(&self, args: &[f64]) -> f64 {
+        at_most(self.torque.eval(args).value, self.torque_max)
+    }
 }
 
 fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError> {
@@ -153,7 +186,8 @@ fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError
                 let hi: Vec<f64> = (0..fit_n).map(|k| probe.range(k).1).chain(s.params.iter().map(|p| p.max)).collect();
                 let force = GaussianRbf::fit_in_box(&g.points, &g.force_n, &lo, &hi).map_err(|e| ("force_n", e))?;
                 let torque = GaussianRbf::fit_in_box(&g.points, &g.torque_nm, &lo, &hi).map_err(|e| ("torque_nm", e))?;
-                Ok(Interpolants { force, torque })
+                let largest = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                Ok(Interpolants { force, torque, force_max: largest(&g.force_n), torque_max: largest(&g.torque_nm) })
             })
             .collect()
     });
@@ -161,13 +195,21 @@ fn interpolants(kind: HolderKind) -> Result<&'static Interpolants, OptimizeError
     all[i].as_ref().map_err(|(column, source)| OptimizeError::Table { kind: kind.name(), column, source: source.clone() })
 }
 
-/// Grip force and torque interpolated at the full argument vector (fit + params); the flag says
-/// whether it was clamped into the table's range.
+/// Grip force and torque interpolated at the full argument vector (fit + params), each capped at
+/// the table's largest; the flag says whether the point was clamped into the table's range or a
+/// value was capped.
 pub fn grip(kind: HolderKind, args: &[f64]) -> Result<(f64, f64, bool), OptimizeError> {
     let ip = interpolants(kind)?;
     let f = ip.force.eval(args);
     let t = ip.torque.eval(args);
-    Ok((f.value, t.value, f.clamped || t.clamped))
+    let capped = f.value > ip.force_max || t.value > ip.torque_max;
+    Ok((ip.force(args), ip.torque(args), f.clamped || t.clamped || capped))
+}
+
+/// The largest grip force (N) and torque (N*m) in `kind`'s table: what the model can promise.
+pub fn table_grip_max(kind: HolderKind) -> Result<(f64, f64), OptimizeError> {
+    let ip = interpolants(kind)?;
+    Ok((ip.force_max, ip.torque_max))
 }
 
 /// Designs holder `kind` for target dimensions `fit` (mm, in the table's fit order) and `load`.
@@ -199,8 +241,8 @@ pub fn optimise_capped(kind: HolderKind, fit: &[f64], load: &Load, seed: u64, ca
     let t_req = load.required_torque_nm();
     let v_ref = volume::volume_mm3(kind, fit, &to_x(&vec![1.0; d])).max(1.0);
     let evals = std::sync::atomic::AtomicUsize::new(0);
-    let g_force = |u: &[f64]| ip.force.eval(&args(&to_x(u))).value;
-    let g_torque = |u: &[f64]| ip.torque.eval(&args(&to_x(u))).value;
+    let g_force = |u: &[f64]| ip.force(&args(&to_x(u)));
+    let g_torque = |u: &[f64]| ip.torque(&args(&to_x(u)));
     // Constraints as c(u) >= 0, normalised by the requirement; a small margin keeps the
     // returned point strictly feasible.
     const MARGIN: f64 = 1e-4;
@@ -261,9 +303,8 @@ pub fn optimise_capped(kind: HolderKind, fit: &[f64], load: &Load, seed: u64, ca
     let a = args(&x);
     let f = ip.force.eval(&a);
     let t = ip.torque.eval(&a);
-    let clamped = f.clamped || t.clamped;
     let mut warnings = Vec::new();
-    if clamped {
+    if f.clamped || t.clamped {
         for (k, fs) in spec.fit.iter().enumerate() {
             let (tlo, thi) = ip.force.range(k);
             if fit[k] < tlo || fit[k] > thi {
@@ -276,14 +317,23 @@ pub fn optimise_capped(kind: HolderKind, fit: &[f64], load: &Load, seed: u64, ca
             }
         }
     }
+    for (what, raw, max, unit) in [("force", f.value, ip.force_max, "N"), ("torque", t.value, ip.torque_max, "N*m")] {
+        if raw > max {
+            warnings.push(format!(
+                "{}: the interpolated grip {what}, {raw:.3} {unit}, is more than the largest grip {what} in its table ({max:.3} {unit}); reported as {max:.3} {unit} (clamped)",
+                kind.name()
+            ));
+        }
+    }
+    let clamped = f.clamped || t.clamped || f.value > ip.force_max || t.value > ip.torque_max;
     Ok(HolderDesign {
         kind,
         fit: spec.fit.iter().map(|f| f.name.clone()).zip(fit.iter().copied()).collect(),
         params: spec.params.iter().map(|p| p.name.clone()).zip(x.iter().copied()).collect(),
         volume_mm3,
-        grip_force_n: f.value,
+        grip_force_n: ip.force(&a),
         required_force_n: f_req,
-        grip_torque_nm: t.value,
+        grip_torque_nm: ip.torque(&a),
         required_torque_nm: t_req,
         clamped,
         warnings,
@@ -308,8 +358,8 @@ fn infeasible(
     let torque_unit = load.lever_mm / 1000.0 * weight;
     let ratio = |x: &[f64]| -> (f64, f64, f64) {
         let a: Vec<f64> = fit.iter().copied().chain(x.iter().copied()).collect();
-        let gf = ip.force.eval(&a).value;
-        let gt = ip.torque.eval(&a).value;
+        let gf = ip.force(&a);
+        let gt = ip.torque(&a);
         let sf = gf / weight;
         let st = if torque_unit > 1e-12 { gt / torque_unit } else { f64::INFINITY };
         (sf.min(st), gf, gt)
@@ -352,6 +402,44 @@ fn infeasible(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Input that broke it: the demo's snap pipe clamp was reported with 64 N of grip force
+    /// while the largest force in its table is 23.6 N (the interpolant extrapolates into a
+    /// corner of the design box that no sample reaches).
+    #[test]
+    fn the_reported_grip_never_exceeds_the_largest_in_the_table() {
+        let mut designed = 0;
+        for kind in HolderKind::ALL {
+            let (force_max, torque_max) = table_grip_max(kind).unwrap();
+            let (fit, _) = crate::bench::typical_case(kind);
+            for mass_kg in [0.05, 0.15, 0.4] {
+                let load = Load { mass_kg, safety_factor: 5.0, lever_mm: 40.0 };
+                let Ok(d) = optimise(kind, &fit, &load, 1) else { continue };
+                assert!(d.grip_force_n <= force_max, "{}: {} N reported, the table's largest is {force_max} N", kind.name(), d.grip_force_n);
+                assert!(d.grip_torque_nm <= torque_max, "{}: {} N*m reported, the table's largest is {torque_max} N*m", kind.name(), d.grip_torque_nm);
+                if d.warnings.iter().any(|w| w.contains("more than the largest grip")) {
+                    assert!(d.clamped && d.warnings.iter().any(|w| w.contains("(clamped)")), "{:?}", d.warnings);
+                }
+                designed += 1;
+            }
+        }
+        assert!(designed >= HolderKind::ALL.len(), "{designed} designs checked");
+    }
+
+    #[test]
+    fn a_load_beyond_the_largest_grip_in_the_table_is_infeasible() {
+        let kind = HolderKind::SnapPipeClamp;
+        let (force_max, _) = table_grip_max(kind).unwrap();
+        let (fit, _) = crate::bench::typical_case(kind);
+        let load = Load { mass_kg: 1.05 * force_max / (2.0 * STANDARD_GRAVITY), safety_factor: 2.0, lever_mm: 0.0 };
+        match optimise(kind, &fit, &load, 1) {
+            Err(OptimizeError::Infeasible { constraint, achievable, .. }) => {
+                assert_eq!(constraint, "grip force");
+                assert!(achievable <= force_max, "{achievable} > {force_max}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 
     #[test]
     fn a_table_that_cannot_be_interpolated_names_its_file_and_keeps_the_cause() {
