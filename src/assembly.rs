@@ -422,7 +422,7 @@ pub fn write_candidate(dir: &Path, id: &str, library: &str, scene: &Scene, sides
 /// from `old` to `new` (its first line names it).
 pub fn renumber(dir: &Path, old: &str, new: &str) -> Result<(), AssemblyError> {
     let path = dir.join("assembly.scad");
-    let text = std::fs::read_to_string(&path).map_err(|source| OutputError::Io { path: path.display().to_string(), source })?;
+    let text = std::fs::read_to_string(&path).map_err(|os_error| OutputError::Io { path: path.display().to_string(), os_error })?;
     let (first, rest) = text.split_once('\n').unwrap_or((&text, ""));
     let head = format!("// autoconnect assembly {old} ");
     let first = match first.strip_prefix(&head) {

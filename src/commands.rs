@@ -385,7 +385,10 @@ mod tests {
     /// directory (os error 2): No such file or directory (os error 2)".
     #[test]
     fn error_causes_are_not_repeated() {
-        let e = anyhow::Error::from(job::load_job(Path::new("/nonexistent/job.toml")).unwrap_err());
+        let direct = job::load_job(Path::new("/nonexistent/job.toml")).unwrap_err();
+        let m = crate::error::chain(&direct);
+        assert_eq!(m.matches("os error 2").count(), 1, "{m}");
+        let e = anyhow::Error::from(direct);
         let m = error_message(&e);
         assert_eq!(m.matches("os error 2").count(), 1, "{m}");
         let with_context = Err::<(), _>(e).context("loading the job").unwrap_err();

@@ -32,13 +32,12 @@ pub enum OutputError {
     #[error("{0}: already exists; pass --force to overwrite it")]
     Exists(String),
     /// An I/O error while writing.
-    #[error("{path}: cannot write: {source}")]
+    #[error("{path}: cannot write: {os_error}")]
     Io {
         /// The file.
         path: String,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
+        /// The OS error (shown in the message, so not a `source`).
+        os_error: std::io::Error,
     },
     /// `--force` was given but the folder is not one autoconnect wrote.
     #[error("{path}: not replaced although --force was given: {why}; choose another --out or move it away yourself")]
@@ -75,7 +74,7 @@ pub enum OutputError {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
-    move |source| OutputError::Io { path: path.display().to_string(), source }
+    move |os_error| OutputError::Io { path: path.display().to_string(), os_error }
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder, then renames it.
@@ -89,7 +88,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<(), Output
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let io = |source| OutputError::Io { path: shown.clone(), source };
+    let io = |os_error| OutputError::Io { path: shown.clone(), os_error };
     std::fs::create_dir_all(dir).map_err(io)?;
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;

@@ -12,12 +12,12 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
     /// The file could not be read.
-    #[error("{path}: cannot read job file: {source}")]
+    #[error("{path}: cannot read job file: {os_error}")]
     Io {
         /// The job file.
         path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (shown in the message, so not a `source`).
+        os_error: std::io::Error,
     },
     /// TOML syntax error or a key/type that does not belong.
     #[error("{path}: {detail}")]
@@ -683,7 +683,7 @@ pub const MAX_JOB_BYTES: u64 = 64 << 20;
 pub fn load_job(path: &Path) -> Result<Job, JobError> {
     use crate::fsout::{read_regular_file, ReadError};
     let bytes = read_regular_file(path, MAX_JOB_BYTES).map_err(|e| match e {
-        ReadError::Io(source) => JobError::Io { path: path.to_path_buf(), source },
+        ReadError::Io(os_error) => JobError::Io { path: path.to_path_buf(), os_error },
         reason => JobError::Unreadable { path: path.to_path_buf(), reason },
     })?;
     let text = String::from_utf8(bytes)

@@ -54,7 +54,7 @@ pub enum SceneError {
         /// Mesh file.
         path: PathBuf,
         /// What was found, what came closest and what to change.
-        detail: String,
+        detail: NoAreaFound,
     },
     /// The two objects overlap.
     #[error("{job}: objects '{a}' and '{b}' intersect (by about {depth_mm:.1} mm); move them apart with translate")]
@@ -505,36 +505,88 @@ fn detection_request(o: &ObjectSection) -> Option<(DetectSpec, bool)> {
 
 /// Runs detection on the posed mesh and keeps the shapes a holder fits: `(areas, detection,
 /// why none)`; `why none` says what was found or came closest when no area is usable.
-fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64) -> (Vec<AttachmentArea>, Option<Detection>, Option<String>) {
+fn detect_areas(mesh: &Mesh, spec: &DetectSpec, kinds: &[HolderKind], seed: u64) -> (Vec<AttachmentArea>, Option<Detection>, Option<NoAreaFound>) {
     let opts = DetectOptions { tolerance_mm: spec.tolerance_mm, angle_deg: spec.angle_deg.unwrap_or(detect::DEFAULT_ANGLE_DEG), seed };
     let det = match detect::detect_shapes(mesh, &opts) {
         Ok(d) => d,
-        Err(e) => return (Vec::new(), None, Some(e.to_string())),
+        Err(e) => return (Vec::new(), None, Some(NoAreaFound::DetectionFailed(e))),
     };
     let mut areas = Vec::new();
-    let mut reasons = Vec::new();
+    let mut refusals = Vec::new();
     for d in &det.shapes {
         match AttachmentArea::detected(d) {
             Some(a) => {
                 let (ok, why) = a.fitting(kinds);
                 if ok.is_empty() {
-                    reasons.extend(why.iter().map(ToString::to_string));
+                    refusals.extend(why.into_iter().map(AreaRefusal::NoHolderFits));
                 } else {
                     areas.push(a);
                 }
             }
-            None => reasons.push(format!("the object's own surface is in the way of a holder all along {}", d.id)),
+            None => refusals.push(AreaRefusal::SurfaceInTheWay { shape: d.id.clone() }),
         }
     }
     let why = if !areas.is_empty() {
         None
     } else if det.shapes.is_empty() {
-        Some(det.nothing_found())
+        Some(NoAreaFound::NothingFound { summary: det.nothing_found() })
     } else {
-        let found: Vec<String> = det.shapes.iter().map(detect::describe::label).collect();
-        Some(format!("found {} ({}), but no holder fits any: {}", found.len(), found.join(", "), reasons.join("; ")))
+        Some(NoAreaFound::NoneFits { found: det.shapes.iter().map(detect::describe::label).collect(), refusals })
     };
     (areas, Some(det), why)
+}
+
+/// Why shape detection gave an object no attachment area.
+#[derive(Debug)]
+pub enum NoAreaFound {
+    /// Detection could not run on the mesh.
+    DetectionFailed(detect::DetectError),
+    /// No standard shape was found.
+    NothingFound {
+        /// What detection looked for and what came closest ([`Detection::nothing_found`]).
+        summary: String,
+    },
+    /// Shapes were found but no holder fits any of them.
+    NoneFits {
+        /// The shapes found, labelled.
+        found: Vec<String>,
+        /// Why each was refused.
+        refusals: Vec<AreaRefusal>,
+    },
+}
+
+/// Why one detected shape cannot carry a holder.
+#[derive(Debug)]
+pub enum AreaRefusal {
+    /// A holder type does not fit the area.
+    NoHolderFits(crate::detect::area::AreaError),
+    /// The object's own surface blocks a holder all along the shape.
+    SurfaceInTheWay {
+        /// The shape's id.
+        shape: String,
+    },
+}
+
+impl std::fmt::Display for AreaRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AreaRefusal::NoHolderFits(e) => write!(f, "{e}"),
+            AreaRefusal::SurfaceInTheWay { shape } => write!(f, "the object's own surface is in the way of a holder all along {shape}"),
+        }
+    }
+}
+
+impl std::fmt::Display for NoAreaFound {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NoAreaFound::DetectionFailed(e) => f.write_str(&crate::error::chain(e)),
+            NoAreaFound::NothingFound { summary } => f.write_str(summary),
+            NoAreaFound::NoneFits { found, refusals } => {
+                let reasons: Vec<String> = refusals.iter().map(ToString::to_string).collect();
+                write!(f, "found {} ({}), but no holder fits any: {}", found.len(), found.join(", "), reasons.join("; "))
+            }
+        }
+    }
 }
 
 fn place(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, warnings: &mut Vec<String>) -> Result<PlacedObject, SceneError> {

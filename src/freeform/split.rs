@@ -162,7 +162,7 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
     }
     let whole = Solid::from_mesh(solid)?;
     let ob = TriangleBvh::with_robust_signs(object);
-    let mut reasons = Vec::new();
+    let mut failures = Vec::new();
     for (i, plane) in planes.iter().enumerate() {
         let Some(n) = plane.normal.try_normalize(1e-12) else {
             return Err(SolidError::BadPlane(format!("plane {i} has a zero normal")));
@@ -173,25 +173,25 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
         let offset = n.dot(&plane.point.coords);
         let (a, b) = whole.split_by_plane([n.x, n.y, n.z], offset)?;
         if a.is_empty() || b.is_empty() {
-            reasons.push(format!("plane {i} misses the solid"));
+            failures.push(PlaneFailure { plane: i, why: PlaneProblem::MissesTheSolid });
             continue;
         }
         // A half that no tested direction frees (a scan's bumps, a rim it wraps under) moves
         // along the normal after everything in its way is cut off it.
-        let free_half = |half: Solid, axis: Vector3<f64>, k: usize| -> Result<(Solid, Mesh, Vector3<f64>), String> {
+        let free_half = |half: Solid, axis: Vector3<f64>, k: usize| -> Result<(Solid, Mesh, Vector3<f64>), PlaneFailure> {
             let m = mesh_of(&half);
             if let Some(d) = removal_direction(&ob, object, &m, &axis) {
                 return Ok((half, m, d));
             }
             let cleared = clear_path(object, &half, &axis, opts.clearance_mm, wall_thickness(&ob, &m))
-                .map_err(|why| format!("plane {i}: part {k} cannot come off ({})", crate::error::chain(&why)))?;
+                .map_err(|source| PlaneFailure { plane: i, why: PlaneProblem::PathNotClearable { part: k, source } })?;
             let m = mesh_of(&cleared);
             Ok((cleared, m, axis))
         };
         let ((mut a, ma, da), (mut b, mb, db)) = match (free_half(a, n, 0), free_half(b, -n, 1)) {
             (Ok(x), Ok(y)) => (x, y),
             (Err(why), _) | (_, Err(why)) => {
-                reasons.push(why);
+                failures.push(why);
                 continue;
             }
         };
@@ -225,10 +225,7 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
             }
             let engaged = adds.len() - 1;
             if engaged < opts.snap_count.min(2) {
-                reasons.push(format!(
-                    "plane {i}: only {engaged} of {} snap-fit sites have wall to anchor and catch in and a free way off",
-                    sites.len()
-                ));
+                failures.push(PlaneFailure { plane: i, why: PlaneProblem::TooFewSnapFits { engaged, sites: sites.len() } });
                 continue;
             }
             a = Solid::union_all(&adds)?;
@@ -243,19 +240,19 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
         let mut ok = true;
         for (k, (m, d)) in parts.iter().enumerate() {
             if let Some(p) = check::inspect(m).problems() {
-                reasons.push(format!("plane {i}: part {k} is not printable ({p})"));
+                failures.push(PlaneFailure { plane: i, why: PlaneProblem::NotPrintable { part: k, problems: p } });
                 ok = false;
                 break;
             }
             let rep = clearance_report(object, m);
             if !rep.ok(opts.clearance_mm) {
-                reasons.push(format!("plane {i}: part {k} with snap-fits touches the object ({rep:?})"));
+                failures.push(PlaneFailure { plane: i, why: PlaneProblem::TouchesTheObject { part: k, report: Box::new(rep) } });
                 ok = false;
                 break;
             }
             let pb = TriangleBvh::new(m);
             if !slides_out_with(&ob, object, &pb, m, &-d, escape_distance(object, m, &-d)) {
-                reasons.push(format!("plane {i}: part {k} with snap-fits cannot come off"));
+                failures.push(PlaneFailure { plane: i, why: PlaneProblem::CannotComeOff { part: k } });
                 ok = false;
                 break;
             }
@@ -264,7 +261,91 @@ pub fn split_solid(object: &Mesh, solid: &Mesh, planes: &[SplitPlane], opts: &Sp
             return Ok(parts.into_iter().map(|(mesh, removal)| ShellPart { mesh, removal }).collect());
         }
     }
-    Err(SolidError::NoSplitPlane { tried: planes.len(), reasons: if reasons.is_empty() { "no planes given".into() } else { reasons.join("; ") } })
+    Err(SolidError::NoSplitPlane { tried: planes.len(), failures: PlaneFailures(failures) })
+}
+
+/// Why one split plane was rejected (see [`SolidError::NoSplitPlane`]).
+#[derive(Debug)]
+pub struct PlaneFailure {
+    /// Index of the plane in the list tried.
+    pub plane: usize,
+    /// What went wrong with it.
+    pub why: PlaneProblem,
+}
+
+/// What rejected a split plane.
+#[derive(Debug)]
+pub enum PlaneProblem {
+    /// The plane does not cut the solid into two.
+    MissesTheSolid,
+    /// A half cannot come off the object and clearing its path failed.
+    PathNotClearable {
+        /// 0: the half on the normal's side, 1: the other.
+        part: usize,
+        /// Why clearing failed.
+        source: ClearPathError,
+    },
+    /// Too few snap-fit sites have wall to anchor in, wall to catch in and a free way off.
+    TooFewSnapFits {
+        /// Sites that engage.
+        engaged: usize,
+        /// Sites tried.
+        sites: usize,
+    },
+    /// A part fails the mesh check.
+    NotPrintable {
+        /// Part index.
+        part: usize,
+        /// The check's problems.
+        problems: String,
+    },
+    /// A part with its snap-fits comes within the clearance of the object.
+    TouchesTheObject {
+        /// Part index.
+        part: usize,
+        /// What the clearance check measured.
+        report: Box<super::verify::ClearanceReport>,
+    },
+    /// A part with its snap-fits cannot slide off the object.
+    CannotComeOff {
+        /// Part index.
+        part: usize,
+    },
+}
+
+impl std::fmt::Display for PlaneFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let i = self.plane;
+        match &self.why {
+            PlaneProblem::MissesTheSolid => write!(f, "plane {i} misses the solid"),
+            PlaneProblem::PathNotClearable { part, source } => write!(f, "plane {i}: part {part} cannot come off ({})", crate::error::chain(source)),
+            PlaneProblem::TooFewSnapFits { engaged, sites } => {
+                write!(f, "plane {i}: only {engaged} of {sites} snap-fit sites have wall to anchor and catch in and a free way off")
+            }
+            PlaneProblem::NotPrintable { part, problems } => write!(f, "plane {i}: part {part} is not printable ({problems})"),
+            PlaneProblem::TouchesTheObject { part, report } => write!(f, "plane {i}: part {part} with snap-fits touches the object ({report:?})"),
+            PlaneProblem::CannotComeOff { part } => write!(f, "plane {i}: part {part} with snap-fits cannot come off"),
+        }
+    }
+}
+
+/// Every plane's failure, shown `; `-separated ("no planes given" when the list is empty).
+#[derive(Debug)]
+pub struct PlaneFailures(pub Vec<PlaneFailure>);
+
+impl std::fmt::Display for PlaneFailures {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0.is_empty() {
+            return f.write_str("no planes given");
+        }
+        for (k, p) in self.0.iter().enumerate() {
+            if k > 0 {
+                f.write_str("; ")?;
+            }
+            write!(f, "{p}")?;
+        }
+        Ok(())
+    }
 }
 
 /// How far inward from `site` the outer face of the part in `tree` lies at `level` along
@@ -284,7 +365,7 @@ const MAX_CLEARED_SHARE: f64 = 0.5;
 
 /// Why a half's path off the object could not be cleared ([`clear_path`]).
 #[derive(Debug, thiserror::Error)]
-enum ClearPathError {
+pub enum ClearPathError {
     /// Building the keep-out region or cutting it from the half failed.
     #[error("clearing its path along the normal failed")]
     Geometry(#[source] ManifoldError),

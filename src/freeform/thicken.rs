@@ -130,12 +130,12 @@ pub enum SolidError {
         tried: usize,
     },
     /// No split plane gave parts that each come off the object.
-    #[error("no split plane works ({tried} tried): {reasons}; give split planes through the object's widest section")]
+    #[error("no split plane works ({tried} tried): {failures}; give split planes through the object's widest section")]
     NoSplitPlane {
         /// Planes tried.
         tried: usize,
         /// Why each plane failed.
-        reasons: String,
+        failures: super::split::PlaneFailures,
     },
 }
 

@@ -61,16 +61,53 @@ impl SideDesign {
     }
 }
 
+/// One holder type that could not be designed on an attachment area.
+#[derive(Debug)]
+pub struct FailedHolder {
+    /// Holder type.
+    pub kind: HolderKind,
+    /// The area's id, when the object has several.
+    pub area: Option<String>,
+    /// Why it failed.
+    pub error: AreaDesignError,
+}
+
+impl std::fmt::Display for FailedHolder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.kind.name())?;
+        if let Some(a) = &self.area {
+            write!(f, " on area {a}")?;
+        }
+        write!(f, ": {}", crate::error::chain(&self.error))
+    }
+}
+
+/// Every holder type tried on an object, one per line.
+#[derive(Debug)]
+pub struct FailedHolders(pub Vec<FailedHolder>);
+
+impl std::fmt::Display for FailedHolders {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, h) in self.0.iter().enumerate() {
+            if k > 0 {
+                f.write_str("\n  ")?;
+            }
+            write!(f, "{h}")?;
+        }
+        Ok(())
+    }
+}
+
 /// Why a side has no design.
 #[derive(Debug, thiserror::Error)]
 pub enum SideError {
     /// No holder type can carry the load on this side.
-    #[error("object '{object}': no holder can carry the load:\n  {reasons}")]
+    #[error("object '{object}': no holder can carry the load:\n  {tried}")]
     NoHolder {
         /// Object name.
         object: String,
-        /// One line per holder type tried.
-        reasons: String,
+        /// Each holder type tried and why it failed.
+        tried: FailedHolders,
     },
     /// The labelled shape does not match the object's mesh at the labelled point.
     #[error("object '{object}': the labelled shape does not match its mesh")]
@@ -103,7 +140,7 @@ pub enum SideError {
 
 /// Why one holder type could not be designed on one attachment area (a reason the side lists).
 #[derive(Debug, thiserror::Error)]
-enum AreaDesignError {
+pub enum AreaDesignError {
     /// The area is too small for the holder, or of another shape.
     #[error(transparent)]
     Area(#[from] crate::detect::area::AreaError),
@@ -167,7 +204,7 @@ pub fn mechanical_designs(scene: &Scene, o: &PlacedObject, toward: &Point3<f64>,
         jobs.into_par_iter().map(|(area, kind)| (kind, area, design_on_area(scene, area, kind, toward))).collect();
     let several = o.areas.len() > 1;
     let mut out = Vec::new();
-    let mut reasons = Vec::new();
+    let mut failed = Vec::new();
     for (kind, area, r) in results {
         let on = if several { format!(" on area {}", area.id) } else { String::new() };
         match r {
@@ -176,13 +213,13 @@ pub fn mechanical_designs(scene: &Scene, o: &PlacedObject, toward: &Point3<f64>,
                 let area = (area.id != AttachmentArea::LABELLED_ID).then(|| area.id.clone());
                 out.push(SideDesign::Mechanical { design, pose, shape, area });
             }
-            Err(e) => reasons.push(format!("{}{on}: {}", kind.name(), crate::error::chain(&e))),
+            Err(error) => failed.push(FailedHolder { kind, area: several.then(|| area.id.clone()), error }),
         }
     }
     if out.is_empty() {
-        return Err(SideError::NoHolder { object: o.name.clone(), reasons: reasons.join("\n  ") });
+        return Err(SideError::NoHolder { object: o.name.clone(), tried: FailedHolders(failed) });
     }
-    warnings.extend(reasons.iter().map(|r| format!("object '{}': skipped {r}", o.name)));
+    warnings.extend(failed.iter().map(|r| format!("object '{}': skipped {r}", o.name)));
     out.sort_by(|a, b| a.volume().total_cmp(&b.volume()));
     Ok(out)
 }

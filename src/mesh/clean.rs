@@ -244,16 +244,20 @@ pub const SLIVER_ASPECT: f64 = 2e-4;
 /// True when the triangle is a sliver: its height over its longest edge is below `h` (mm) or
 /// [`SLIVER_ASPECT`] of that edge (exactly collinear corners included).
 fn sliver(v: &[Point3<f64>], t: &[u32; 3], h: f64) -> bool {
-    let (a, b, c) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
-    let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-    height(v, t) <= h.max(SLIVER_ASPECT * longest)
+    let (height, longest) = height_and_longest_edge(v, t);
+    height <= h.max(SLIVER_ASPECT * longest)
 }
 
 /// The triangle's height over its longest edge (mm).
 fn height(v: &[Point3<f64>], t: &[u32; 3]) -> f64 {
+    height_and_longest_edge(v, t).0
+}
+
+/// The triangle's height over its longest edge and that edge's length (mm).
+fn height_and_longest_edge(v: &[Point3<f64>], t: &[u32; 3]) -> (f64, f64) {
     let (a, b, c) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
     let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-    (b - a).cross(&(c - a)).norm() / longest.max(1e-300)
+    ((b - a).cross(&(c - a)).norm() / longest.max(1e-300), longest)
 }
 
 /// Removes slivers (height below `h` mm, down to exactly collinear corners): the longest edge

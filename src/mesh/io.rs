@@ -14,12 +14,12 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum MeshError {
     /// The file could not be opened or read.
-    #[error("{path}: cannot read mesh: {source}")]
+    #[error("{path}: cannot read mesh: {os_error}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (shown in the message, so not a `source`).
+        os_error: std::io::Error,
     },
     /// The file exists but holds no triangles.
     #[error("{path}: no geometry (the file holds no triangles); export the mesh again")]
@@ -138,7 +138,7 @@ pub const MAX_3MF_MODEL_BYTES: u64 = 256 << 20;
 /// other non-regular file is refused without blocking; files over [`MAX_MESH_FILE_BYTES`] too.
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     let bytes = crate::fsout::read_regular_file(path, MAX_MESH_FILE_BYTES).map_err(|e| match e {
-        crate::fsout::ReadError::Io(source) => MeshError::Io { path: path.to_path_buf(), source },
+        crate::fsout::ReadError::Io(os_error) => MeshError::Io { path: path.to_path_buf(), os_error },
         crate::fsout::ReadError::NotRegular(kind) => MeshError::NotRegular { path: path.to_path_buf(), kind },
         e @ crate::fsout::ReadError::TooLarge { .. } => MeshError::TooLarge { path: path.to_path_buf(), detail: e.to_string() },
     })?;

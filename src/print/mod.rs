@@ -51,6 +51,35 @@ pub enum PrintError {
         /// What went wrong.
         detail: String,
     },
+    /// A holder module alone could not be evaluated (its `.scad` or its `_anchor()` function).
+    #[error("{kind}: cannot make its print parts: the module does not evaluate")]
+    HolderScad {
+        /// Holder type.
+        kind: String,
+        /// The evaluator's error.
+        #[source]
+        source: crate::render::lang::ScadError,
+    },
+    /// A holder module alone evaluated but its geometry could not be built.
+    #[error("{kind}: cannot make its print parts: its geometry does not build")]
+    HolderGeometry {
+        /// Holder type.
+        kind: String,
+        /// The geometry builder's error.
+        #[source]
+        source: crate::render::geometry::GeometryError,
+    },
+    /// A region printed in another material could not be cut out of the connector.
+    #[error("{kind}: cannot cut the {material} region out of the connector")]
+    RegionCut {
+        /// Holder type.
+        kind: String,
+        /// The region's material.
+        material: String,
+        /// The boolean's error.
+        #[source]
+        source: crate::manifold::ManifoldError,
+    },
     /// The report entry lacks what is needed (a mechanical holder without its pose).
     #[error("candidate {id}: {detail}")]
     Entry {

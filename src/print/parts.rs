@@ -73,9 +73,10 @@ fn holder_bodies(lib: &Path, h: &HolderPlacement, fragments: u32) -> Result<Vec<
     let file = lib.join("holders").join(format!("{name}.scad"));
     let src = format!("use <{}>\n{name}({}{fn_arg});\n", file.display(), args.join(", "));
     let failed = |detail: String| PrintError::Holder { kind: name.to_string(), detail };
-    let ev = crate::render::lang::evaluate_source(&src, &lib.join("_print_probe.scad"), &[]).map_err(|e| failed(e.to_string()))?;
-    let local = crate::render::geometry::build(&ev.csg).map_err(|e| failed(e.to_string()))?;
-    let anchor = crate::render::lang::eval_expression(&file, &format!("{name}_anchor({})", args.join(", "))).map_err(|e| failed(e.to_string()))?;
+    let scad = |source| PrintError::HolderScad { kind: name.to_string(), source };
+    let ev = crate::render::lang::evaluate_source(&src, &lib.join("_print_probe.scad"), &[]).map_err(scad)?;
+    let local = crate::render::geometry::build(&ev.csg).map_err(|source| PrintError::HolderGeometry { kind: name.to_string(), source })?;
+    let anchor = crate::render::lang::eval_expression(&file, &format!("{name}_anchor({})", args.join(", "))).map_err(scad)?;
     let at = match &anchor {
         crate::render::lang::Value::Vector(items) if !items.is_empty() => items[0].as_vec3(),
         _ => None,
@@ -191,7 +192,7 @@ pub fn named_parts(
         for (h, region, mat) in &regions {
             let cut = Solid::from_mesh(&rest)
                 .and_then(|a| dilated(region, REGION_GAP_MM).and_then(|b| a.difference(&b)))
-                .map_err(|e| PrintError::Holder { kind: h.kind.name().to_string(), detail: format!("cannot cut the {mat} region out: {e}") })?;
+                .map_err(|source| PrintError::RegionCut { kind: h.kind.name().to_string(), material: mat.to_string(), source })?;
             // The cut leaves the connector whole; anything else is a sliver of the boolean.
             let mut kept = bodies(&cut.to_mesh());
             kept.sort_by(|a, b| b.volume().total_cmp(&a.volume()));

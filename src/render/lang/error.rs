@@ -68,14 +68,14 @@ pub enum ScadError {
         message: String,
     },
     /// A file (the main file, a `use`d or `include`d one) could not be read.
-    #[error("cannot read \"{}\": {source}{}", path.display(), from.as_ref().map(|l| format!(" (referenced {l})")).unwrap_or_default())]
+    #[error("cannot read \"{}\": {os_error}{}", path.display(), from.as_ref().map(|l| format!(" (referenced {l})")).unwrap_or_default())]
     Io {
         /// The file.
         path: PathBuf,
         /// Where it was referenced (`None` for the main file).
         from: Option<Loc>,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (shown in the message, so not a `source`).
+        os_error: std::io::Error,
     },
     /// A `-D name=value` override is malformed.
     #[error("bad define '{name}={value}': {message}; write it as an OpenSCAD assignment, e.g. -D 'width=12'")]

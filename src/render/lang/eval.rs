@@ -230,7 +230,7 @@ impl Evaluator {
     /// Reads a `use`d or `include`d file: a regular file of at most
     /// [`limits::MAX_SOURCE_BYTES`] (a FIFO or device such as `/dev/zero` is refused).
     fn read(&self, path: &Path, from: Option<&Loc>) -> Result<String, ScadError> {
-        let io = |source| ScadError::Io { path: path.to_path_buf(), from: from.cloned(), source };
+        let io = |os_error| ScadError::Io { path: path.to_path_buf(), from: from.cloned(), os_error };
         let bytes = crate::fsout::read_regular_file(path, limits::MAX_SOURCE_BYTES as u64).map_err(|e| match e {
             crate::fsout::ReadError::Io(e) => io(e),
             other => io(std::io::Error::other(other.to_string())),

@@ -83,7 +83,7 @@ fn parse_defines(defines: &[(String, String)]) -> Result<Vec<(String, ast::Expr)
 /// Reads and evaluates a .scad file; `defines` act like OpenSCAD's `-D name=value` (appended
 /// after the file's assignments, so they win, at the position of the file's first assignment).
 pub fn evaluate_file(path: &Path, defines: &[(String, String)]) -> Result<Evaluation, ScadError> {
-    let io = |source| ScadError::Io { path: path.to_path_buf(), from: None, source };
+    let io = |os_error| ScadError::Io { path: path.to_path_buf(), from: None, os_error };
     let bytes = crate::fsout::read_regular_file(path, limits::MAX_SOURCE_BYTES as u64).map_err(|e| match e {
         crate::fsout::ReadError::Io(e) => io(e),
         other => io(std::io::Error::other(other.to_string())),
