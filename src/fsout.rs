@@ -90,7 +90,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<(), Output
     };
     let io = |os_error| OutputError::Io { path: shown.clone(), os_error };
     std::fs::create_dir_all(dir).map_err(io)?;
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    let mut tmp = temporary_file_in(dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;
     tmp.as_file().sync_all().map_err(io)?;
     if force {
@@ -102,6 +102,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<(), Output
         })?;
     }
     Ok(())
+}
+
+/// A temporary file in `dir` whose mode, once renamed into place, is that of any file the user
+/// creates there: read-write for everyone the umask allows (`tempfile`'s default, owner-only
+/// 0600, would leave every output unreadable to a web server or another account).
+fn temporary_file_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let mut b = tempfile::Builder::new();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(dir)
 }
 
 /// Writes text atomically (see [`write_atomic`]).
@@ -543,6 +556,21 @@ mod tests {
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "one");
         write_text(&p, "two", true).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "two");
+    }
+
+    /// Outputs get the mode of a file the user creates in the same folder (the umask's), not
+    /// the temporary file's owner-only 0600.
+    #[cfg(unix)]
+    #[test]
+    fn a_written_file_has_the_mode_of_a_file_created_normally() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = tempfile::tempdir().unwrap();
+        let normal = d.path().join("normal.txt");
+        std::fs::write(&normal, "x").unwrap();
+        let ours = d.path().join("ours.txt");
+        write_text(&ours, "x", false).unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&ours), mode(&normal));
     }
 
     /// A finished output at `dir/out` whose report says `text`; returns the folder.

@@ -355,6 +355,13 @@ pub struct FreeFormReport {
     pub solid_holdability: Option<f64>,
     /// Upper bound of the finished solid's bracket.
     pub solid_holdability_upper: Option<f64>,
+    /// Wall time (ms) of the shell's growth, its certified stopping probes included (a timing:
+    /// varies between runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub growth_ms: Option<f64>,
+    /// Wall time (ms) of the final holdability bracket (a timing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bracket_ms: Option<f64>,
     /// How the solid was made at print resolution (grid, triangles, decimation deviation, time).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solid: Option<crate::freeform::thicken::SolidStats>,
@@ -502,6 +509,8 @@ pub fn holder_report(object: &PlacedObject, side: usize, design: &SideDesign, fi
                 weakest_twist: s.shell.weakest_twist,
                 solid_holdability: s.shell.solid_holdability.map(|h| h.lower),
                 solid_holdability_upper: s.shell.solid_holdability.map(|h| h.upper),
+                growth_ms: Some(s.shell.growth_ms),
+                bracket_ms: Some(s.shell.bracket_ms),
                 solid: Some(s.stats.clone()),
                 free_motions: s.shell.free_motions.clone(),
                 seed_triangle: s.shell.seed_triangle,

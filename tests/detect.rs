@@ -571,11 +571,13 @@ translate = [-51, 0, 0]
     assert!(!cands.is_empty());
     for c in cands {
         assert_eq!(c["mesh_check"]["watertight"], true, "{}", c["id"]);
-        // One solid per printed part: the connector body plus any lever the holder library
-        // prints separately (a cam or toggle clamp's lever is its own body by design).
+        // One solid for the connector plus one per lever the holder library prints separately
+        // (a cam or toggle clamp's lever is its own body by design; a part split off for another
+        // material, the TPU cup, is cut from the connector's one body and adds none).
         let parts = c["print"]["parts"].as_array().unwrap_or_else(|| panic!("{}: no print parts", c["id"]));
         assert!(parts.iter().any(|p| p["name"] == "connector"), "{}: {parts:?}", c["id"]);
-        assert_eq!(c["mesh_check"]["components"].as_u64().unwrap(), parts.len() as u64, "{}: {parts:?}", c["id"]);
+        let levers = parts.iter().filter(|p| p["name"].as_str().is_some_and(|n| n.ends_with("_lever"))).count() as u64;
+        assert_eq!(c["mesh_check"]["components"].as_u64().unwrap(), 1 + levers, "{}: {parts:?}", c["id"]);
         for h in c["holders"].as_array().unwrap() {
             assert!(h.get("grip_force_n").is_some(), "mechanical holders only: {h}");
             assert!(h["grip_force_n"].as_f64().unwrap() >= h["required_force_n"].as_f64().unwrap());

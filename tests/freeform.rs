@@ -424,6 +424,17 @@ fn check_real(name: &str, mesh: &Mesh, n: usize, m: usize) -> std::time::Duratio
     }
     let kinds: Vec<_> = shells.iter().map(|s| (s.target, s.triangles.len(), (s.holdability * 1000.0).round() / 1000.0)).collect();
     eprintln!("{name}: {n} of {m} shells in {dt:?}: {kinds:?}");
+    for s in &shells {
+        eprintln!(
+            "{name}: {:?} {} tris, Hbar [{:.4}, {:.4}], growth {:.0} ms, bracket {:.0} ms",
+            s.target,
+            s.triangles.len(),
+            s.holdability,
+            s.holdability_upper,
+            s.growth_ms,
+            s.bracket_ms
+        );
+    }
     dt
 }
 

@@ -8,7 +8,9 @@
 //! [`decimate_clear_of`] receives it (the mesher's triangles, whose vertices lie within the root
 //! finding's tolerance of the exact surface): every one of its vertices against the decimated
 //! surface, and the centre and edge midpoints of every decimated triangle against its surface
-//! (two-sided, sampled Hausdorff distance). Where the deviation exceeds the limit at a few
+//! (two-sided, sampled Hausdorff distance). Where the level-set mesh held zero-volume folded
+//! spikes that are removed before decimating, their tips are not compared (they hold no
+//! material), and a decimated triangle may lie on the repaired surface instead. Where the deviation exceeds the limit at a few
 //! places, the level-set vertices there are locked and the simplification rerun; where it does
 //! all over, the bound is tightened. A result that is not watertight, oriented and manifold, or
 //! that has folds or self-intersections, is retried likewise. The triangle limit comes second:
@@ -114,8 +116,8 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
     // The level-set mesh itself may hold zero-volume folded spikes (root-found vertices that
     // crossed, sheets parted by `unpinch`): those are removed first, and the needles left where
     // they stood collapsed, so that the decimation starts from a surface without them. The
-    // deviation is still measured against the level-set mesh as given (the spikes' tips lie
-    // within 2 um of the repaired surface on the mug shells).
+    // deviation is still measured against the level-set mesh as given, except at the spikes'
+    // tips (within 2 um of the repaired surface on the mug shells, up to 1 mm on the boot's).
     let repaired;
     let mesh = {
         let bad = TriangleBvh::new(input).self_intersecting();
@@ -139,6 +141,19 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         mesh.vertices.iter().map(|p| [(p.x - centre.x) as f32, (p.y - centre.y) as f32, (p.z - centre.z) as f32]).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
     let fine_tree = std::sync::OnceLock::new();
+    // The tips of the zero-volume spikes the repair removed lie off the repaired surface (up to
+    // 1 mm on the boot's shells) and hold no material: they are not compared, or no decimation
+    // could ever pass (locks cannot bring back what the repair took away). Every other vertex
+    // of the level-set mesh is.
+    let spike_tips: Vec<bool> = if std::ptr::eq(mesh, input) {
+        Vec::new()
+    } else {
+        let t = fine_tree.get_or_init(|| TriangleBvh::new(mesh));
+        input.vertices.par_iter().map(|p| t.nearest(p, f64::INFINITY).is_none_or(|n| n.distance > limit)).collect()
+    };
+    if trace && !spike_tips.is_empty() {
+        eprintln!("[decimate] {} level-set vertices are spike tips the repair removed (not compared)", spike_tips.iter().filter(|&&x| x).count());
+    }
     let reference_tree = std::sync::OnceLock::new();
     let fine_keep_out = std::sync::OnceLock::new();
     let (weld, _) = mesh.position_ids();
@@ -192,14 +207,14 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         let reference: &TriangleBvh =
             if std::ptr::eq(mesh, input) { tree } else { reference_tree.get_or_init(|| TriangleBvh::new(input)) };
         let mut coarse_tree = TriangleBvh::new(&candidate);
-        let mut m = measure(input, reference, tree, &candidate, &coarse_tree, limit);
+        let mut m = measure(input, reference, tree, &candidate, &coarse_tree, limit, &spike_tips);
         // Thin triangles standing across the surface (three corners nearly on one line, left
         // by collapses along a straight row of level-set vertices) are flipped away: that keeps
         // the surface where it was, so only what is left is locked.
         let flipped = flip_thin(&mut candidate, &m.tilted);
         if flipped > 0 {
             coarse_tree = TriangleBvh::new(&candidate);
-            m = measure(input, reference, tree, &candidate, &coarse_tree, limit);
+            m = measure(input, reference, tree, &candidate, &coarse_tree, limit, &spike_tips);
             if trace {
                 eprintln!("[decimate] {flipped} thin tilted triangles flipped");
             }
@@ -488,7 +503,7 @@ fn compact(mesh: &Mesh, indices: &[u32]) -> (Mesh, Vec<u32>) {
 /// Two-sided sampled distance between `fine` (with its tree) and `coarse`, mm: every fine vertex
 /// to the coarse surface, and every coarse triangle's centre and edge midpoints to the fine one.
 pub fn deviation(fine: &Mesh, fine_tree: &TriangleBvh, coarse: &Mesh) -> f64 {
-    measure(fine, fine_tree, fine_tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY).deviation
+    measure(fine, fine_tree, fine_tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY, &[]).deviation
 }
 
 /// What [`measure`] found.
@@ -508,9 +523,22 @@ struct Measured {
 /// [`deviation`] of `coarse` (with its tree) from `reference` (with its tree), where it exceeds
 /// `limit`, and the tilt of each coarse triangle against the surface of `surface_tree` (the
 /// reference without its folded spikes, whose normals say nothing about the surface).
-fn measure(reference: &Mesh, reference_tree: &TriangleBvh, surface_tree: &TriangleBvh, coarse: &Mesh, coarse_tree: &TriangleBvh, limit: f64) -> Measured {
+fn measure(
+    reference: &Mesh,
+    reference_tree: &TriangleBvh,
+    surface_tree: &TriangleBvh,
+    coarse: &Mesh,
+    coarse_tree: &TriangleBvh,
+    limit: f64,
+    spike_tips: &[bool],
+) -> Measured {
     let far = |tree: &TriangleBvh, p: &Point3<f64>| tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
-    let to_coarse: Vec<f64> = reference.vertices.par_iter().map(|p| far(coarse_tree, p)).collect();
+    let to_coarse: Vec<f64> = reference
+        .vertices
+        .par_iter()
+        .enumerate()
+        .map(|(v, p)| if spike_tips.get(v).copied().unwrap_or(false) { 0.0 } else { far(coarse_tree, p) })
+        .collect();
     let same = std::ptr::eq(reference_tree, surface_tree);
     let per_triangle: Vec<(f64, bool)> = (0..coarse.triangles.len())
         .into_par_iter()
@@ -518,8 +546,11 @@ fn measure(reference: &Mesh, reference_tree: &TriangleBvh, surface_tree: &Triang
             let [p, q, r] = coarse.corners(t);
             let centre = Point3::from((p.coords + q.coords + r.coords) / 3.0);
             let samples = [nalgebra::center(&p, &q), nalgebra::center(&q, &r), nalgebra::center(&r, &p)];
-            let gap = samples.iter().map(|s| far(reference_tree, s)).fold(0.0, f64::max);
-            let gap = if same { gap } else { gap.max(far(reference_tree, &centre)) };
+            // Against the level-set mesh, or where the repair changed it (spikes removed, needles
+            // collapsed), against the repaired surface: whichever is nearer.
+            let dist = |p: &Point3<f64>| if same { far(reference_tree, p) } else { far(reference_tree, p).min(far(surface_tree, p)) };
+            let gap = samples.iter().map(dist).fold(0.0, f64::max);
+            let gap = if same { gap } else { gap.max(dist(&centre)) };
             match surface_tree.nearest(&centre, f64::INFINITY) {
                 Some(n) => {
                     let normal = surface_tree.pseudo_normal(&n).try_normalize(1e-300).unwrap_or_else(nalgebra::Vector3::zeros);
@@ -562,7 +593,7 @@ mod tests {
     /// point nearest its centre.
     fn tilted(fine: &Mesh, coarse: &Mesh) -> usize {
         let tree = TriangleBvh::new(fine);
-        measure(fine, &tree, &tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY).tilted.iter().filter(|&&x| x).count()
+        measure(fine, &tree, &tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY, &[]).tilted.iter().filter(|&&x| x).count()
     }
 
     #[test]

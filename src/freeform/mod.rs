@@ -194,6 +194,10 @@ pub struct ShellCandidate {
     /// True when the shell's bracket reached [`SHELL_GAP`] within its cell budget (the bounds
     /// are valid either way).
     pub bracket_complete: bool,
+    /// Wall time (ms) of this shell's growth, its certified stopping probes included.
+    pub growth_ms: f64,
+    /// Wall time (ms) of the final bracket of its holdability.
+    pub bracket_ms: f64,
     /// The excluded cones the holdability was measured under.
     pub exclusion: MotionExclusion,
     /// Everything needed to re-measure a finished solid on the object's own surface
@@ -519,9 +523,12 @@ struct Grown {
     lower: f64,
     seed_triangle: usize,
     weights: [f64; 3],
+    /// Wall time of the growth (ms), every attempt included.
+    growth_ms: f64,
 }
 
 fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity: &Vector3<f64>) -> Option<Grown> {
+    let started = std::time::Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ (c as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let elig: Vec<usize> = (0..p.eligible.len()).filter(|&t| p.eligible[t]).collect();
     if elig.is_empty() {
@@ -554,7 +561,7 @@ fn grow_one(p: &Prepared, tid: usize, c: usize, opts: &FreeFormOptions, gravity:
         if let Some((k, v)) = bisect_stop(p, &order, opts.threshold) {
             let mut triangles = order[..k].to_vec();
             triangles.sort_unstable();
-            return Some(Grown { target: tid, triangles, lower: v, seed_triangle, weights });
+            return Some(Grown { target: tid, triangles, lower: v, seed_triangle, weights, growth_ms: started.elapsed().as_secs_f64() * 1e3 });
         }
     }
     None
@@ -572,10 +579,15 @@ struct Generated {
 
 /// The smallest prefix of `order` whose holdability is certified to reach `threshold` (of the
 /// whole target's upper bound), with its certified lower bound `H` (None when the whole order
-/// does not). Holdability only grows along the order, so the prefix length is searched by
-/// safeguarded interpolation; each probe is a certified decision ([`certify::decide`]) whose
-/// witnesses (weak twists of failing prefixes) are tried first on later probes. A probe left
-/// undecided by its cell budget counts as failing, so the result is always certified.
+/// does not). Holdability only grows along the order, so the prefix length is searched in two
+/// phases. First by the local search alone ([`holdability::min_blocking_until`]): its value is
+/// `f` at an allowed twist, an upper bound of `H`, so a prefix it puts below the bound truly
+/// fails, and the first prefix it does not is the smallest candidate. Then by certified
+/// decisions ([`certify::decide`]) from [`CERTIFY_SLACK`] beyond it: when that length is
+/// certified it is the answer; otherwise (the local search over-reported) the length gallops up
+/// in growing steps until one is certified, and bisects back to within [`CERTIFY_SLACK`] of the
+/// last failing length. Witnesses (weak twists of failing prefixes) are tried first on later probes. A probe
+/// left undecided by its cell budget counts as failing, so the result is always certified.
 fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, f64)> {
     if order.is_empty() {
         return None;
@@ -583,17 +595,19 @@ fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, 
     let bound = threshold * p.full_h;
     let opts = bracket_options(SHELL_GAP, PROBE_CELLS);
     let mut witnesses: Vec<Twist> = Vec::new();
-    // (passes, lower bound if it passes / best upper bound if not, witness)
-    let eval = |k: usize, witnesses: &[Twist]| -> (bool, f64, Option<Twist>) {
-        match certify::decide(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound, &opts) {
-            certify::Decision::AtLeast(l) => (true, l, None),
-            certify::Decision::Below { twist, value } => (false, value, Some(twist)),
-            certify::Decision::Undecided { twist, upper, .. } => (false, upper.min(bound), Some(twist)),
-            certify::Decision::NothingAllowed => (false, 0.0, None),
+    let remember = |witnesses: &mut Vec<Twist>, t: Twist| {
+        witnesses.insert(0, t);
+        witnesses.truncate(4);
+    };
+    // Phase 1: the local search's value (an upper bound of H; stops early once below the bound).
+    let estimate = |k: usize, witnesses: &[Twist]| -> (f64, Option<Twist>) {
+        match holdability::min_blocking_until(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound) {
+            Some(m) => (m.value, Some(m.twist)),
+            None => (0.0, None),
         }
     };
-    let (ok, full, _) = eval(order.len(), &witnesses);
-    if !ok {
+    let (full, _) = estimate(order.len(), &witnesses);
+    if full < bound {
         return None;
     }
     // Safeguarded interpolation search: the next probe interpolates the bracket's values
@@ -609,22 +623,67 @@ fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, 
             let f = ((bound - lv) / (hv - lv)).clamp(0.0, 1.0);
             (lo + (f * width as f64).round() as usize).clamp(lo + 1, hi - 1)
         };
-        let (pass, v, tw) = eval(mid, &witnesses);
-        if pass {
+        let (v, tw) = estimate(mid, &witnesses);
+        if v >= bound {
             hi = mid;
             hv = v;
         } else {
             lo = mid;
             lv = v.max(lv);
             if let Some(t) = tw {
-                witnesses.insert(0, t);
-                witnesses.truncate(4);
+                remember(&mut witnesses, t);
             }
         }
         bisect_next = 2 * (hi - lo) > width;
     }
-    Some((hi, hv))
+    // Phase 2: certified decisions from the local search's candidate `hi` upwards.
+    let decide = |k: usize, witnesses: &[Twist]| -> (Option<f64>, Option<Twist>) {
+        match certify::decide(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound, &opts) {
+            certify::Decision::AtLeast(l) => (Some(l), None),
+            certify::Decision::Below { twist, .. } | certify::Decision::Undecided { twist, .. } => (None, Some(twist)),
+            certify::Decision::NothingAllowed => (None, None),
+        }
+    };
+    let mut failing = lo;
+    let slack = (CERTIFY_SLACK * hi as f64).ceil().max(1.0) as usize;
+    let mut probe = (hi + slack).min(order.len());
+    let mut step = slack;
+    let (mut passing, mut lower) = loop {
+        let (pass, tw) = decide(probe, &witnesses);
+        if let Some(l) = pass {
+            break (probe, l);
+        }
+        if let Some(t) = tw {
+            remember(&mut witnesses, t);
+        }
+        if probe == order.len() {
+            return None;
+        }
+        failing = probe;
+        probe = (probe + step).min(order.len());
+        step *= 2;
+    };
+    while passing - failing > 1 + (CERTIFY_SLACK * passing as f64).ceil() as usize {
+        let mid = failing + (passing - failing) / 2;
+        match decide(mid, &witnesses) {
+            (Some(l), _) => (passing, lower) = (mid, l),
+            (None, tw) => {
+                failing = mid;
+                if let Some(t) = tw {
+                    remember(&mut witnesses, t);
+                }
+            }
+        }
+    }
+    Some((passing, lower))
 }
+
+/// How far beyond the shortest prefix the local search accepts (a fraction of its length) the
+/// certified phase of [`bisect_stop`] probes first, and how close it brings a passing prefix
+/// to the longest failing one: a certified decision at a prefix whose holdability is barely
+/// above the bound costs up to the whole cell budget, one a few percent above a tenth of that,
+/// and a shell 3% longer than the shortest holds a little more.
+const CERTIFY_SLACK: f64 = 0.03;
 
 /// Designs up to `opts.candidates` diverse shells holding `object_world` (see the module doc).
 /// Fewer are returned only when fewer distinct shells were grown.
@@ -730,7 +789,9 @@ fn finish(g: &Generated, chosen: &[usize]) -> Vec<ShellCandidate> {
             let mut free: Vec<[f64; 6]> = p.intrinsic.iter().map(twist_array).collect();
             free.extend(g.user_rays.iter().map(twist_array));
             free.extend(p.one_way.iter().map(twist_array));
+            let started = std::time::Instant::now();
             let b = certify::certify(&p.contacts.gather(&d.triangles), &p.excl, &[], &bracket_options(SHELL_GAP, BRACKET_CELLS));
+            let bracket_ms = started.elapsed().as_secs_f64() * 1e3;
             let (lower, upper, twist, complete) = match b {
                 Some(b) => (b.lower.max(d.lower), b.upper, b.twist, b.complete || b.upper <= (1.0 + SHELL_GAP) * d.lower),
                 None => (d.lower, d.lower, Twist::zeros(), false),
@@ -743,6 +804,8 @@ fn finish(g: &Generated, chosen: &[usize]) -> Vec<ShellCandidate> {
                 holdability_upper: upper / p.full_lower.max(f64::MIN_POSITIVE),
                 weakest_twist: twist_array(&twist),
                 bracket_complete: complete,
+                growth_ms: d.growth_ms,
+                bracket_ms,
                 exclusion: p.excl.clone(),
                 surface: p.surface.clone(),
                 solid_holdability: None,

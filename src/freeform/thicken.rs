@@ -164,8 +164,10 @@ pub struct SolidStats {
     pub decimation_deviation_mm: f64,
     /// False when decimation was off or no decimation passed its checks.
     pub decimated: bool,
-    /// True when no mesh within `DecimateOptions::max_triangles` kept the deviation (the finer
-    /// one that did, or the grid mesh, is printed); false within the limit or undecimated.
+    /// True when the finished solid has more than `DecimateOptions::max_triangles` triangles:
+    /// no mesh within the limit kept the deviation (the finer one that did, or the grid mesh,
+    /// is printed), or the exact cuts around unresolved features added triangles beyond it.
+    /// False within the limit, or when decimation was off.
     #[serde(default)]
     pub over_triangle_limit: bool,
     /// Rounds of exact cuts around features the grid could not resolve.
@@ -712,7 +714,6 @@ fn solidify_on(
                 let out = decimate_clear_of(&m, d, &|mesh: &Mesh| keepout::violating_triangles(bvh, mesh, 0.5 * opts.clearance_mm));
                 stats.decimated = out.decimated;
                 stats.decimation_deviation_mm = out.deviation_mm;
-                stats.over_triangle_limit = !out.within_triangle_limit;
                 lap(&format!("decimated {} -> {} tris, deviation {:.4} mm", out.fine_triangles, out.mesh.triangles.len(), out.deviation_mm));
                 if out.mesh.is_empty() {
                     return Err(SolidError::Vanished { smoothing: opts.smoothing });
@@ -755,6 +756,7 @@ fn solidify_on(
         match crate::mesh::check::inspect(&mesh).problems() {
             None => {
                 stats.triangles = mesh.triangles.len();
+                stats.over_triangle_limit = opts.decimate.as_ref().is_some_and(|d| stats.triangles > d.max_triangles);
                 stats.thicken_ms = t0.elapsed().as_secs_f64() * 1e3;
                 return Ok(ShellSolid { mesh, stats });
             }
@@ -790,8 +792,11 @@ fn drop_crumbs(solid: &Solid) -> Mesh {
 }
 
 /// Separates distinct vertices that sit at exactly the same position (sheets the mesher pinched
-/// together at one point): each moves `offset` mm towards the centre of its own incident
-/// triangles, so the mesh is manifold by position too, as STL readers and slicers judge it.
+/// together at one point): each moves `offset` mm into its own solid, against the area-weighted
+/// normal of its own incident triangles, so the mesh is manifold by position too, as STL
+/// readers and slicers judge it. Into its own solid is away from the other sheet whichever way
+/// they meet (two bodies touching, or one body's faces across a gap of zero width), where a move
+/// along the surface can carry one sheet through the other when the two touch tangentially.
 pub(crate) fn unpinch(mesh: &mut Mesh, offset: f64) {
     let mut by_pos: HashMap<[u64; 3], Vec<u32>> = HashMap::new();
     for (i, p) in mesh.vertices.iter().enumerate() {
@@ -801,22 +806,28 @@ pub(crate) fn unpinch(mesh: &mut Mesh, offset: f64) {
     if shared.is_empty() {
         return;
     }
+    // Twice the area-weighted normal of each vertex's fan, and the centre of its triangles (the
+    // fallback direction for a fan whose normals cancel).
+    let mut normal = vec![Vector3::zeros(); mesh.vertices.len()];
     let mut centre = vec![(Vector3::zeros(), 0usize); mesh.vertices.len()];
     for t in 0..mesh.triangles.len() {
-        let b = mesh.barycentre(t).coords;
+        let [a, b, c] = mesh.corners(t);
+        let n = (b - a).cross(&(c - a));
+        let bc = mesh.barycentre(t).coords;
         for &v in &mesh.triangles[t] {
-            centre[v as usize].0 += b;
+            normal[v as usize] += n;
+            centre[v as usize].0 += bc;
             centre[v as usize].1 += 1;
         }
     }
     for group in shared {
         for v in group {
-            let (sum, n) = centre[v as usize];
-            if n == 0 {
-                continue;
-            }
             let p = mesh.vertices[v as usize];
-            if let Some(dir) = (sum / n as f64 - p.coords).try_normalize(1e-12) {
+            let inward = (-normal[v as usize]).try_normalize(1e-300).or_else(|| {
+                let (sum, n) = centre[v as usize];
+                (n > 0).then(|| (sum / n as f64 - p.coords).try_normalize(1e-12)).flatten()
+            });
+            if let Some(dir) = inward {
                 mesh.vertices[v as usize] = p + dir * offset;
             }
         }
@@ -975,6 +986,42 @@ mod tests {
             }
         }
         m
+    }
+
+    /// Two cubes meeting along an edge (one mesh, manifold by index, four triangles on that edge
+    /// by position): parted, every copy of an edge vertex lies strictly inside its own cube's
+    /// side of the edge, so the two bodies no longer touch and nothing crosses.
+    #[test]
+    fn unpinch_moves_each_sheet_into_its_own_solid() {
+        let cube = crate::manifold::Solid::cube([1.0, 1.0, 1.0], false).unwrap().to_mesh();
+        let mut m = cube.clone();
+        m.append(&cube.transformed(&nalgebra::Matrix4::new_translation(&Vector3::new(1.0, 1.0, 0.0))));
+        let first = cube.vertices.len();
+        let on_edge = |p: &Point3<f64>| p.x == 1.0 && p.y == 1.0;
+        let before: Vec<bool> = m.vertices.iter().map(on_edge).collect();
+        assert_eq!(before.iter().filter(|&&b| b).count(), 4, "two corners of each cube sit on the shared edge");
+        unpinch(&mut m, 1e-3);
+        for (v, p) in m.vertices.iter().enumerate() {
+            if !before[v] {
+                continue;
+            }
+            if v < first {
+                assert!(p.x < 1.0 && p.y < 1.0, "cube A's copy {v} moved to {p:?}");
+            } else {
+                assert!(p.x > 1.0 && p.y > 1.0, "cube B's copy {v} moved to {p:?}");
+            }
+            assert!((0.0..=1.0).contains(&p.z), "into the solid along z as well: {p:?}");
+        }
+        assert!(!crate::mesh::bvh::TriangleBvh::new(&m).self_intersecting().iter().any(|&x| x));
+        let (ids, _) = m.position_ids();
+        let mut edges: HashMap<(u32, u32), usize> = HashMap::new();
+        for t in &m.triangles {
+            for k in 0..3 {
+                let (a, b) = (ids[t[k] as usize], ids[t[(k + 1) % 3] as usize]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        assert!(edges.values().all(|&n| n == 2), "manifold by position");
     }
 
     #[test]
