@@ -92,7 +92,8 @@ const LOOSEN: f64 = 1.2;
 /// `keep_out(m)` flags, per triangle of a mesh `m`, where it comes closer to the object than the
 /// caller's checks allow. Besides the measured deviation (module doc: against `mesh` as given),
 /// a decimation is accepted only when it is watertight, oriented and manifold, has no
-/// self-intersection ([`TriangleBvh::self_intersecting`]), no triangle tilted more than
+/// self-intersection ([`TriangleBvh::self_intersecting`]) where the repaired fine mesh has
+/// none nearby (those it inherits cannot be undone by locks), no triangle tilted more than
 /// 60 degrees from the fine surface (folds), and no keep-out violation where the fine mesh had
 /// none nearby (those are the caller's to cut). Around each place that deviates too far and each
 /// defect the fine vertices are locked and the simplification rerun, so the rest of the mesh
@@ -156,6 +157,7 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
     }
     let reference_tree = std::sync::OnceLock::new();
     let fine_keep_out = std::sync::OnceLock::new();
+    let fine_crossing = std::sync::OnceLock::new();
     let (weld, _) = mesh.position_ids();
     let mut ring: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
     for t in &mesh.triangles {
@@ -278,12 +280,29 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
                 !near
             })
             .collect();
-        let defects: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| crossing[t] || m.tilted[t] || new_close[t]).collect();
+        // Likewise crossings the (repaired) level-set mesh already has where they are: locks
+        // cannot undo them (the boot's shells keep ~500 after the repair), and keeping the
+        // grid mesh for them would print the same crossings at eight times the size.
+        let fine_crossing: &[bool] = if crossing.iter().any(|&x| x) { fine_crossing.get_or_init(|| tree.self_intersecting()) } else { &[] };
+        let new_crossing: Vec<bool> = (0..candidate.triangles.len())
+            .into_par_iter()
+            .map(|t| {
+                if !crossing[t] {
+                    return false;
+                }
+                let (c, r) = radius(t);
+                let mut near = false;
+                tree.for_each_within(&c, r, |u, _, _| near |= fine_crossing.get(u).copied().unwrap_or(false));
+                !near
+            })
+            .collect();
+        let defects: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| new_crossing[t] || m.tilted[t] || new_close[t]).collect();
         if trace {
             let count = |f: &[bool]| f.iter().filter(|&&x| x).count();
             eprintln!(
-                "[decimate] defect round {defect_rounds}: {} self-intersecting, {} tilted, {} too close to the object ({} where the fine mesh is too)",
-                count(&crossing),
+                "[decimate] defect round {defect_rounds}: {} self-intersecting ({} where the fine mesh is too), {} tilted, {} too close to the object ({} where the fine mesh is too)",
+                count(&new_crossing),
+                count(&crossing) - count(&new_crossing),
                 count(&m.tilted),
                 count(&new_close),
                 count(&close) - count(&new_close)
