@@ -35,6 +35,17 @@ pub enum MeshError {
         /// What was expected.
         detail: String,
     },
+    /// A 3MF file is not a readable zip package, or a part of it cannot be unpacked.
+    #[error("{path}: {what}")]
+    Package {
+        /// The file.
+        path: PathBuf,
+        /// What could not be read ("not a 3MF (zip) package", or the part's name).
+        what: String,
+        /// The zip reader's error.
+        #[source]
+        source: zip::result::ZipError,
+    },
     /// A line or record could not be parsed.
     #[error("{path}:{line}: {detail}")]
     Parse {
@@ -473,13 +484,13 @@ pub fn parse_3mf(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
 /// [`parse_3mf`] with the decompressed model limited to `max_model` bytes.
 fn parse_3mf_limited(path: &Path, bytes: &[u8], max_model: u64) -> Result<Mesh, MeshError> {
     let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes))
-        .map_err(|e| perr(path, 0, format!("not a 3MF (zip) package: {e}")))?;
+        .map_err(|source| MeshError::Package { path: path.to_path_buf(), what: "not a 3MF (zip) package".into(), source })?;
     let name = (0..zip.len())
         .filter_map(|i| zip.by_index(i).ok().map(|f| f.name().to_string()))
         .find(|n| n.to_ascii_lowercase().ends_with(".model"))
         .ok_or_else(|| perr(path, 0, "3MF package has no .model part"))?;
     let mut xml = String::new();
-    let part = zip.by_name(&name).map_err(|e| perr(path, 0, e.to_string()))?;
+    let mut part = zip.by_name(&name).map_err(|source| MeshError::Package { path: path.to_path_buf(), what: format!("cannot unpack {name}"), source })?;
     let too_large = |size: u64| MeshError::TooLarge {
         path: path.to_path_buf(),
         detail: format!("{name} unpacks to {size} bytes or more, over the {max_model}-byte limit"),
@@ -488,7 +499,11 @@ fn parse_3mf_limited(path: &Path, bytes: &[u8], max_model: u64) -> Result<Mesh, 
         return Err(too_large(part.size()));
     }
     // The declared size may lie: read at most one byte past the limit.
-    part.take(max_model + 1).read_to_string(&mut xml).map_err(|e| perr(path, 0, format!("{name}: {e}")))?;
+    (&mut part).take(max_model + 1).read_to_string(&mut xml).map_err(|source| MeshError::Package {
+        path: path.to_path_buf(),
+        what: format!("cannot unpack {name}"),
+        source: zip::result::ZipError::Io(source),
+    })?;
     if xml.len() as u64 > max_model {
         return Err(too_large(xml.len() as u64));
     }
@@ -825,6 +840,16 @@ mod tests {
         zw.write_all(model.as_bytes()).unwrap();
         zw.finish().unwrap();
         buf.into_inner()
+    }
+
+    /// Bytes that are no zip: the zip reader's error is the source, named once in the chain.
+    #[test]
+    fn a_3mf_that_is_no_zip_names_the_zip_error_as_its_source() {
+        let e = parse_3mf(Path::new("x.3mf"), b"solid not a zip at all").unwrap_err();
+        assert!(matches!(e, MeshError::Package { .. }), "{e}");
+        let text = crate::error::chain(&e);
+        assert!(text.starts_with("x.3mf: not a 3MF (zip) package: "), "{text}");
+        assert!(std::error::Error::source(&e).is_some());
     }
 
     /// Input that broke it: `unit="furlong"` was read as millimetres.

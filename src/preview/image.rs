@@ -160,19 +160,18 @@ impl Image {
     /// Decodes an 8-bit RGB or RGBA PNG (alpha is dropped), e.g. to check a written file or a
     /// browser screenshot.
     pub fn decode_png(bytes: &[u8]) -> Result<Image, PreviewError> {
-        let bad = |e: String| PreviewError::BadPng(e);
         let mut dec = png::Decoder::new(bytes);
         dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-        let mut reader = dec.read_info().map_err(|e| bad(e.to_string()))?;
+        let mut reader = dec.read_info().map_err(PreviewError::BadPng)?;
         let mut buf = vec![0; reader.output_buffer_size()];
-        let info = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
+        let info = reader.next_frame(&mut buf).map_err(PreviewError::BadPng)?;
         let (w, h) = (info.width, info.height);
         let channels = match info.color_type {
             png::ColorType::Rgb => 3,
             png::ColorType::Rgba => 4,
             png::ColorType::Grayscale => 1,
             png::ColorType::GrayscaleAlpha => 2,
-            other => return Err(bad(format!("unsupported colour type {other:?}"))),
+            other => return Err(PreviewError::PngColour(format!("{other:?}"))),
         };
         let mut rgb = Vec::with_capacity(3 * w as usize * h as usize);
         for px in buf[..info.buffer_size()].chunks_exact(channels) {

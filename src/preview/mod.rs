@@ -40,8 +40,11 @@ pub enum PreviewError {
         bytes: usize,
     },
     /// A PNG could not be decoded.
-    #[error("not a readable PNG: {0}")]
-    BadPng(String),
+    #[error("not a readable PNG")]
+    BadPng(#[source] png::DecodingError),
+    /// A PNG decodes but in a colour type we do not read.
+    #[error("not a readable PNG: unsupported colour type {0}")]
+    PngColour(String),
     /// A gallery card refers to a file that is not there or not relative to the page.
     #[error("gallery card {card}: {what} {path:?} {why}; write the file into the gallery folder first and pass its path relative to it")]
     BadLink {
