@@ -37,7 +37,7 @@ pub enum MeshError {
     },
     /// A 3MF file is not a readable zip package, or a part of it cannot be unpacked.
     #[error("{path}: {what}")]
-    Package {
+    Unpack {
         /// The file.
         path: PathBuf,
         /// What could not be read ("not a 3MF (zip) package", or the part's name).
@@ -484,13 +484,13 @@ pub fn parse_3mf(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
 /// [`parse_3mf`] with the decompressed model limited to `max_model` bytes.
 fn parse_3mf_limited(path: &Path, bytes: &[u8], max_model: u64) -> Result<Mesh, MeshError> {
     let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes))
-        .map_err(|source| MeshError::Package { path: path.to_path_buf(), what: "not a 3MF (zip) package".into(), source })?;
+        .map_err(|source| MeshError::Unpack { path: path.to_path_buf(), what: "not a 3MF (zip) package".into(), source })?;
     let name = (0..zip.len())
         .filter_map(|i| zip.by_index(i).ok().map(|f| f.name().to_string()))
         .find(|n| n.to_ascii_lowercase().ends_with(".model"))
         .ok_or_else(|| perr(path, 0, "3MF package has no .model part"))?;
     let mut xml = String::new();
-    let mut part = zip.by_name(&name).map_err(|source| MeshError::Package { path: path.to_path_buf(), what: format!("cannot unpack {name}"), source })?;
+    let mut part = zip.by_name(&name).map_err(|source| MeshError::Unpack { path: path.to_path_buf(), what: format!("cannot unpack {name}"), source })?;
     let too_large = |size: u64| MeshError::TooLarge {
         path: path.to_path_buf(),
         detail: format!("{name} unpacks to {size} bytes or more, over the {max_model}-byte limit"),
@@ -499,7 +499,7 @@ fn parse_3mf_limited(path: &Path, bytes: &[u8], max_model: u64) -> Result<Mesh, 
         return Err(too_large(part.size()));
     }
     // The declared size may lie: read at most one byte past the limit.
-    (&mut part).take(max_model + 1).read_to_string(&mut xml).map_err(|source| MeshError::Package {
+    (&mut part).take(max_model + 1).read_to_string(&mut xml).map_err(|source| MeshError::Unpack {
         path: path.to_path_buf(),
         what: format!("cannot unpack {name}"),
         source: zip::result::ZipError::Io(source),
@@ -846,7 +846,7 @@ mod tests {
     #[test]
     fn a_3mf_that_is_no_zip_names_the_zip_error_as_its_source() {
         let e = parse_3mf(Path::new("x.3mf"), b"solid not a zip at all").unwrap_err();
-        assert!(matches!(e, MeshError::Package { .. }), "{e}");
+        assert!(matches!(e, MeshError::Unpack { .. }), "{e}");
         let text = crate::error::chain(&e);
         assert!(text.starts_with("x.3mf: not a 3MF (zip) package: "), "{text}");
         assert!(std::error::Error::source(&e).is_some());
