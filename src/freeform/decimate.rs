@@ -268,34 +268,27 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         // Where the fine mesh is too close as well, the caller cuts the object's neighbourhood
         // out; only what the decimation made worse is redone here.
         let fine_close: &[bool] = if close.iter().any(|&x| x) { fine_keep_out.get_or_init(|| keep_out(mesh)) } else { &[] };
-        let new_close: Vec<bool> = (0..candidate.triangles.len())
-            .into_par_iter()
-            .map(|t| {
-                if !close.get(t).copied().unwrap_or(false) {
-                    return false;
-                }
-                let (c, r) = radius(t);
-                let mut near = false;
-                tree.for_each_within(&c, r, |u, _, _| near |= fine_close.get(u).copied().unwrap_or(false));
-                !near
-            })
-            .collect();
+        // Flags of `candidate`'s triangles that `fine_flags` does not have anywhere near them.
+        let not_inherited = |flags: &[bool], fine_flags: &[bool]| -> Vec<bool> {
+            (0..candidate.triangles.len())
+                .into_par_iter()
+                .map(|t| {
+                    if !flags.get(t).copied().unwrap_or(false) {
+                        return false;
+                    }
+                    let (c, r) = radius(t);
+                    let mut near = false;
+                    tree.for_each_within(&c, r, |u, _, _| near |= fine_flags.get(u).copied().unwrap_or(false));
+                    !near
+                })
+                .collect()
+        };
+        let new_close = not_inherited(&close, fine_close);
         // Likewise crossings the (repaired) level-set mesh already has where they are: locks
         // cannot undo them (the boot's shells keep ~500 after the repair), and keeping the
         // grid mesh for them would print the same crossings at eight times the size.
         let fine_crossing: &[bool] = if crossing.iter().any(|&x| x) { fine_crossing.get_or_init(|| tree.self_intersecting()) } else { &[] };
-        let new_crossing: Vec<bool> = (0..candidate.triangles.len())
-            .into_par_iter()
-            .map(|t| {
-                if !crossing[t] {
-                    return false;
-                }
-                let (c, r) = radius(t);
-                let mut near = false;
-                tree.for_each_within(&c, r, |u, _, _| near |= fine_crossing.get(u).copied().unwrap_or(false));
-                !near
-            })
-            .collect();
+        let new_crossing = not_inherited(&crossing, fine_crossing);
         let defects: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| new_crossing[t] || m.tilted[t] || new_close[t]).collect();
         if trace {
             let count = |f: &[bool]| f.iter().filter(|&&x| x).count();
