@@ -586,8 +586,9 @@ struct Generated {
 /// decisions ([`certify::decide`]) from [`CERTIFY_SLACK`] beyond it: when that length is
 /// certified it is the answer; otherwise (the local search over-reported) the length gallops up
 /// in growing steps until one is certified, and bisects back to within [`CERTIFY_SLACK`] of the
-/// last failing length. Witnesses (weak twists of failing prefixes) are tried first on later probes. A probe
-/// left undecided by its cell budget counts as failing, so the result is always certified.
+/// last failing length. Witnesses (weak twists of failing prefixes) are tried first on later
+/// probes. A probe left undecided by its cell budget counts as failing, so the result is always
+/// certified.
 fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, f64)> {
     if order.is_empty() {
         return None;
