@@ -171,9 +171,10 @@ impl TriangleBvh {
     }
 
     /// [`Self::new`], then finds the triangles near which the pseudo-normal sign is unreliable:
-    /// those crossing another non-adjacent triangle, those lying inside another part of the
-    /// surface (the point just off their outer side has a nonzero winding number), and their
-    /// neighbours. There [`Self::is_outside`] (and so the signed distance and containment tests)
+    /// those crossing another triangle or folded onto a neighbour (the mesher's zero-volume fins,
+    /// a fan folded over itself: see [`Self::self_intersecting`]), those lying inside another
+    /// part of the surface (the point just off their outer side has a nonzero winding number),
+    /// and their neighbours. There [`Self::is_outside`] (and so the signed distance and containment tests)
     /// count windings along rays instead, so a self-intersecting scan (overlapping shells) is
     /// judged as the union of the volumes it encloses.
     pub fn with_robust_signs(mesh: &Mesh) -> Self {
@@ -185,7 +186,7 @@ impl TriangleBvh {
             .map(|t| {
                 let tri = b.tris[t];
                 let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
-                b.meets_another(t, false, eps) || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
+                b.meets_another(t, true, eps) || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
             })
             .collect();
         if bad.iter().any(|&x| x) {
@@ -759,6 +760,56 @@ mod tests {
         ];
         let t = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
         Mesh::new(v, t)
+    }
+
+    /// A unit cube whose top face is a fan around a point beyond its edge (x = 1.5): the fan's
+    /// triangle over x in [1, 1.5] is flipped (facing down) and folded onto its two neighbours.
+    fn cube_with_a_folded_top() -> Mesh {
+        let v = vec![
+            P3::new(0.0, 0.0, 0.0),
+            P3::new(1.0, 0.0, 0.0),
+            P3::new(1.0, 1.0, 0.0),
+            P3::new(0.0, 1.0, 0.0),
+            P3::new(0.0, 0.0, 1.0),
+            P3::new(1.0, 0.0, 1.0),
+            P3::new(1.0, 1.0, 1.0),
+            P3::new(0.0, 1.0, 1.0),
+            P3::new(1.5, 0.5, 1.0),
+        ];
+        let t = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+            [4, 5, 8],
+            [5, 6, 8],
+            [6, 7, 8],
+            [7, 4, 8],
+        ];
+        Mesh::new(v, t)
+    }
+
+    /// Beside the cube, just under its folded fan (covered there twice, once facing up and once
+    /// facing down), the nearest face may be the upward one, whose pseudo-normal calls the point
+    /// inside; the robust tree sees the fold and counts windings there instead.
+    #[test]
+    fn a_fold_makes_the_sign_a_winding_count() {
+        let m = cube_with_a_folded_top();
+        let beside = P3::new(1.2, 0.5, 0.95);
+        let plain = TriangleBvh::new(&m);
+        assert!(plain.signed_distance(&beside, 10.0).unwrap() < 0.0, "the fixture must fool the pseudo-normal");
+        let robust = TriangleBvh::with_robust_signs(&m);
+        assert!(robust.unreliable_count() > 0);
+        let d = robust.signed_distance(&beside, 10.0).unwrap();
+        assert!((d - 0.05).abs() < 1e-12, "{d}");
+        assert!(robust.contains(&P3::new(0.5, 0.5, 0.5)));
+        assert!(!robust.contains(&P3::new(0.5, 0.5, 1.2)));
     }
 
     #[test]
