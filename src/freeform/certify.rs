@@ -176,8 +176,25 @@ pub fn decide(contacts: &Contacts, excl: &MotionExclusion, seeds: &[Twist], boun
     if let Some(m) = start {
         s.offer(m.twist, m.value);
     }
+    branch_and_bound_decision(s, seeds, bound)
+}
+
+/// [`decide`] without the local search's descent, for a problem on which it is already known
+/// not to go below `bound` (a longer prefix of a growth order whose shorter prefix it passed:
+/// the blockage only grows with contacts). In a decision the branch and bound prunes at the
+/// bound, not at its incumbent, so the descent could only have found a witness, which here it
+/// would not; `seeds` (weak twists of failing prefixes) are still tried first as witnesses and
+/// cuts. The answer is as certified as [`decide`]'s.
+pub fn decide_past_local_pass(contacts: &Contacts, excl: &MotionExclusion, seeds: &[Twist], bound: f64, opts: &CertifyOptions) -> Decision {
+    branch_and_bound_decision(Search::new(contacts, excl, opts), seeds, bound)
+}
+
+fn branch_and_bound_decision(mut s: Search<'_>, seeds: &[Twist], bound: f64) -> Decision {
     for t in seeds {
         s.seed_cut(t);
+    }
+    if let Some((value, twist)) = s.best.filter(|b| b.0 < bound) {
+        return Decision::Below { twist, value };
     }
     match s.run(Some(bound)) {
         None => Decision::NothingAllowed,

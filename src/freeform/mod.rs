@@ -639,7 +639,8 @@ fn bisect_stop(p: &Prepared, order: &[usize], threshold: f64) -> Option<(usize, 
     }
     // Phase 2: certified decisions from the local search's candidate `hi` upwards.
     let decide = |k: usize, witnesses: &[Twist]| -> (Option<f64>, Option<Twist>) {
-        match certify::decide(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound, &opts) {
+        // Every probe of this phase is at least `hi` long, where the local search passed.
+        match certify::decide_past_local_pass(&p.contacts.gather(&order[..k]), &p.excl, witnesses, bound, &opts) {
             certify::Decision::AtLeast(l) => (Some(l), None),
             certify::Decision::Below { twist, .. } | certify::Decision::Undecided { twist, .. } => (None, Some(twist)),
             certify::Decision::NothingAllowed => (None, None),
