@@ -163,7 +163,7 @@ pub fn named_parts(
                     let mesh = pieces.remove(k);
                     let name = unique(format!("{}_{}", h.kind.name(), spec.name), &h.object);
                     let mat = spec.material.clone().or_else(|| data.material.clone()).unwrap_or_else(|| material.to_string());
-                    out.push(NamedPart { name, doc: format!("{} of the {} on '{}'", spec.doc, h.kind.name(), h.object), material: mat, mesh });
+                    out.push(NamedPart { name, doc: format!("{} on '{}': {}", h.kind.name(), h.object, spec.doc), material: mat, mesh });
                 }
                 None => warnings.push(format!(
                     "the {} of the {} on '{}' touches the rest of the connector and would print fused to it",
