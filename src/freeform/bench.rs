@@ -121,19 +121,21 @@ pub const SCALING_CASE_ENV: &str = "AUTOCONNECT_BENCH_SCALING_CASE";
 pub const SCALING_TRIANGLES: [usize; 3] = [2048, 8192, 32768];
 
 /// One scaling case: an ellipsoid of 60 x 40 x 30 mm meshed with `triangles` triangles (a power
-/// of two times 8), its lower 60% thickened and verified as the pipeline does. Returns
+/// of two times 8), its lower 45% thickened and verified as the pipeline does (clearance, and
+/// the object lifting out upwards). Returns
 /// (ms, level-set grid points, printed triangles, peak resident memory of this process in kB).
 pub fn scaling_case(triangles: usize) -> Result<(f64, f64, usize, u64)> {
     let k = ((triangles as f64 / 8.0).sqrt().round() as u32).max(1);
     let mesh = crate::manifold::Solid::sphere(1.0, 4 * k)?
         .to_mesh()
         .transformed(&Matrix4::new_nonuniform_scaling(&Vector3::new(30.0, 20.0, 15.0)));
-    let zcut = mesh.bbox().min.z + 0.6 * mesh.bbox().size().z;
+    // Below the equator, so the object lifts out upwards (a cut above it would lock it in).
+    let zcut = mesh.bbox().min.z + 0.45 * mesh.bbox().size().z;
     let shell: Vec<usize> = (0..mesh.triangles.len()).filter(|&t| mesh.barycentre(t).z < zcut).collect();
     let opts = ShellSolidOptions::for_object(&mesh, 3.0, 0.2);
     let t = Instant::now();
     let solid = super::thicken::solidify_measured(&mesh, &shell, &opts)?;
-    super::verify::verify_solid(&mesh, &solid.mesh, &[-Vector3::z()], opts.clearance_mm)?;
+    super::verify::verify_solid(&mesh, &solid.mesh, &[Vector3::z()], opts.clearance_mm)?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     let b = mesh.bbox();
     let grow = 2.0 * (opts.clearance_mm + opts.thickness_mm + 2.0 * opts.resolution_mm);
@@ -183,6 +185,16 @@ mod tests {
     #[ignore]
     fn print_freeform_bench_rows() {
         super::bench_rows(1, &mut |stage, input, ms, target| eprintln!("{stage:<28} {input:<44} {ms:>10.1} ms   {target}")).unwrap();
+    }
+
+    /// The smallest scaling case of `autoconnect bench` must pass the pipeline's checks (its
+    /// shell once wrapped past the equator, so the object could not come out and the bench
+    /// stopped at its first scaling row).
+    #[test]
+    fn the_smallest_scaling_case_thickens_and_verifies() {
+        let (ms, grid, triangles, _) = super::scaling_case(super::SCALING_TRIANGLES[0]).unwrap();
+        assert!(ms > 0.0 && grid > 0.0);
+        assert!(triangles > 100, "{triangles} printed triangles");
     }
 }
 
