@@ -481,6 +481,8 @@ fn shell_settings(job: &Job, o: &ObjectSection, gravity: &Vector3<f64>, mesh_tri
         generated: out.generated,
         candidates: out.candidates,
         seed: out.seed,
+        // Set from the thickening's grid step when the shells are grown (`freeform::solids`).
+        solid_touch: None,
     };
     let split_planes = o
         .split_planes

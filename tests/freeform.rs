@@ -643,3 +643,67 @@ fn certified_table_of_the_real_meshes() {
         }
     }
 }
+
+/// `touch_estimate` on a sphere: a target that is the object itself leaves every contact in
+/// reach (the whole surface holds at any threshold); a target standing 30% off it leaves none.
+#[test]
+fn the_touch_estimate_counts_only_object_triangles_within_reach_of_the_target() {
+    use autoconnect::freeform::{touch_estimate, SurfaceHoldability};
+    let ball = unit_mesh(&sphere(20.0, 32, 16));
+    let contacts = Contacts::from_mesh(&ball);
+    let excl = MotionExclusion::new(&free_motion::intrinsic_free_motions_of(&ball, &contacts), &[translation(&up())], FREE_CONE_COSINE);
+    let full = certify(&contacts, &excl, &[], &CertifyOptions::default()).unwrap();
+    let frame = UnitFrame::of(&ball).unwrap();
+    let surface = SurfaceHoldability { mesh: ball.clone(), frame, exclusion: excl, full: (full.lower, full.upper) };
+    assert_eq!(touch_estimate(&ball, &ball, &contacts, &surface, 0.01, 0.9), None, "the object itself reaches 0.9 of itself");
+    let off = ball.transformed(&Matrix4::new_scaling(1.3));
+    assert_eq!(touch_estimate(&off, &ball, &contacts, &surface, 0.01, 0.1), Some(0.0), "nothing lies within reach");
+    // Half the sphere in reach (a target made of its lower half): somewhere between.
+    let lower = Mesh {
+        vertices: ball.vertices.clone(),
+        triangles: (0..ball.triangles.len()).filter(|&t| ball.barycentre(t).z < 0.0).map(|t| ball.triangles[t]).collect(),
+    };
+    let held = touch_estimate(&lower, &ball, &contacts, &surface, 1e-3, 0.99).expect("the lower half holds less than the whole");
+    assert!(held > 0.0 && held < 0.99, "{held}");
+    assert_eq!(touch_estimate(&lower, &ball, &contacts, &surface, 1e-3, 0.5 * held), None);
+}
+
+/// The boot lifted out upwards: its extrusion's walls stand off the boot above the toe, so a
+/// printed solid there touches too little of it (its finished solids were certified at 0.0155
+/// after 47 minutes of thickening). With the finished-solid check's reach given, the job is
+/// refused while preparing its targets; with an unrealistic 10 mm reach the same shells grow.
+#[test]
+fn a_target_whose_solids_cannot_touch_enough_of_the_object_is_not_grown_on() {
+    use autoconnect::freeform::SolidTouch;
+    let boot = real("public/boot.obj", 1000.0, 90.0);
+    let with = |reach_mm: f64| FreeFormOptions {
+        free_directions: vec![up()],
+        generated: 40,
+        candidates: 9,
+        seed: 7,
+        solid_touch: Some(SolidTouch { reach_mm, threshold: 0.1 }),
+        ..Default::default()
+    };
+    match design_shells(&boot, &with(1.5)) {
+        Err(FreeFormError::Unreachable { best, targets, .. }) => {
+            assert!(best < 0.1, "{best}");
+            assert!(targets.contains("extrusion") && targets.contains("estimated for its finished solid"), "{targets}");
+        }
+        other => panic!("expected the boot's targets refused, got {:?}", other.map(|s| s.len())),
+    }
+    let shells = design_shells(&boot, &with(10.0)).unwrap();
+    assert!(shells.iter().all(|s| s.target == TargetKind::Extrusion && s.holdability >= 0.1));
+    // The mug's extrusion, where finished solids do pass, is kept at its 1 mm grid step.
+    let mug = real("public/mug.obj", 10.0, 0.0);
+    let opts = FreeFormOptions { solid_touch: Some(SolidTouch { reach_mm: 1.0, threshold: 0.1 }), ..with(1.0) };
+    let shells = design_shells(&mug, &opts).unwrap();
+    assert!(shells.iter().any(|s| s.target == TargetKind::Extrusion));
+}
+
+#[test]
+fn a_solid_touch_reach_that_is_not_positive_is_refused() {
+    use autoconnect::freeform::SolidTouch;
+    let opts = FreeFormOptions { free_directions: vec![up()], solid_touch: Some(SolidTouch { reach_mm: -1.0, threshold: 0.1 }), ..Default::default() };
+    let err = design_shells(&sphere(20.0, 16, 8), &opts).unwrap_err();
+    assert!(err.to_string().contains("solid touch reach -1 mm"), "{err}");
+}

@@ -15,7 +15,10 @@
 //!    triangles cannot block (excluded like the others, [`free_motion::one_way_free_motions`]),
 //!    the whole target's certified holdability bracket `H(all)` ([`certify`]), whose upper
 //!    bound normalises every lower bound (and whose lower bound every upper bound), and whether
-//!    the eligible triangles can reach the threshold at all (a certified decision).
+//!    the eligible triangles can reach the threshold at all (a certified decision). With
+//!    [`FreeFormOptions::solid_touch`] set (the pipeline sets it), a hull or extrusion target is
+//!    also dropped when the object triangles a printed solid there could touch cannot hold at
+//!    the finished-solid threshold ([`touch_estimate`]).
 //! 4. `generated` candidates in parallel (rayon), each with its own seeded RNG: a target
 //!    (round-robin over targets that can reach the threshold), a seed triangle (sampled near a
 //!    detected symmetry plane ([`symmetry`]) for three of four candidates when planes exist,
@@ -111,6 +114,23 @@ pub struct FreeFormOptions {
     pub candidates: usize,
     /// Seed of every random choice.
     pub seed: u64,
+    /// When set, a convex-hull or extrusion target is grown on only when the object triangles
+    /// near it could hold the object as the finished-solid check requires ([`touch_estimate`]);
+    /// `None` grows on every target that reaches `threshold`.
+    pub solid_touch: Option<SolidTouch>,
+}
+
+/// What the finished-solid check ([`solid_holdability::solid_holdability`]) will ask of a
+/// printed solid, so that targets whose solids cannot pass it are not grown on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolidTouch {
+    /// How close (mm) the object must come to a target for a solid there to touch it: one grid
+    /// step of the thickening (its check tolerance is half a step, the inner surface's
+    /// deviation from the clearance surface the other half).
+    pub reach_mm: f64,
+    /// The normalised holdability the finished solid must reach (the shells are grown beyond
+    /// it, to `threshold`).
+    pub threshold: f64,
 }
 
 impl Default for FreeFormOptions {
@@ -125,6 +145,7 @@ impl Default for FreeFormOptions {
             generated: 40,
             candidates: 9,
             seed: 1,
+            solid_touch: None,
         }
     }
 }
@@ -371,6 +392,11 @@ fn validate_options(opts: &FreeFormOptions, ntri: usize) -> Result<(), FreeFormE
     if !(opts.gravity.norm() > 1e-12 && opts.gravity.iter().all(|x| x.is_finite())) {
         return bad("gravity must be finite and nonzero".into());
     }
+    if let Some(t) = &opts.solid_touch {
+        if !(t.reach_mm.is_finite() && t.reach_mm > 0.0 && t.threshold > 0.0 && t.threshold <= 1.0) {
+            return bad(format!("solid touch reach {} mm and threshold {}: need a positive reach and a threshold in (0, 1]", t.reach_mm, t.threshold));
+        }
+    }
     for u in &opts.uncoverable {
         match u {
             Uncoverable::Normal { normal, within_deg } => {
@@ -409,6 +435,8 @@ struct Prepared {
     /// normalised value known (a lower bound when reachable, an upper bound when not).
     viable: bool,
     reach: f64,
+    /// True when [`touch_estimate`] made the target unviable (`reach` is then its estimate).
+    touch_limited: bool,
     planes: Vec<Plane>,
     surface: std::sync::Arc<SurfaceHoldability>,
 }
@@ -459,7 +487,7 @@ fn prepare(
     let excl = excl0.with_rays(&one_way);
     let full = certify::certify(&contacts, &excl, &[], &bracket_options(FULL_GAP, BRACKET_CELLS)).ok_or(FreeFormError::EverythingFree)?;
     let (full_lower, full_h) = (full.lower, full.upper);
-    let (viable, reach) = if full_h > MIN_FULL_H && !elig.is_empty() {
+    let (mut viable, mut reach) = if full_h > MIN_FULL_H && !elig.is_empty() {
         let bound = opts.threshold * full_h;
         match certify::decide(&elig_contacts, &excl, &[full.twist], bound, &bracket_options(SHELL_GAP, BRACKET_CELLS / 4)) {
             certify::Decision::AtLeast(l) => (true, l / full_h),
@@ -484,6 +512,12 @@ fn prepare(
         let b = certify::certify(&object.contacts, &sx, &[], &bracket_options(FULL_GAP, BRACKET_CELLS)).ok_or(FreeFormError::EverythingFree)?;
         SurfaceHoldability { mesh: object.unit.transformed(&frame.to_world()), frame: *frame, exclusion: sx, full: (b.lower, b.upper) }
     };
+    let mut touch_limited = false;
+    if let (true, true, Some(touch)) = (viable, target.kind != TargetKind::Surface, &opts.solid_touch) {
+        if let Some(at_most) = touch_estimate(&target.mesh, &object.unit, &object.contacts, &surface, touch.reach_mm * frame.scale, touch.threshold) {
+            (viable, reach, touch_limited) = (false, at_most, true);
+        }
+    }
     Ok(Prepared {
         target,
         contacts,
@@ -496,9 +530,42 @@ fn prepare(
         full_h,
         viable,
         reach,
+        touch_limited,
         planes,
         surface: std::sync::Arc::new(surface),
     })
+}
+
+/// An estimate of the most a printed solid on `target` can hold `object` (both unit-box frame;
+/// `contacts` are the object's, [`Contacts::from_mesh`]), as the finished-solid check measures
+/// it: `Some(at_most)` when that is below `threshold`, `None` when it may reach it.
+///
+/// The check counts an object triangle as held when the solid comes within `clearance +
+/// tolerance` of it. The solid stands outside the target at the clearance (give or take the
+/// grid's deviation), so it can hold only object triangles within about `reach` of the target
+/// (one grid step; no direction test, so a few more than it could touch), and blockage only
+/// grows with contacts: the certified bracket of all those triangles together, normalised like
+/// the check ([`SurfaceHoldability`]: by the upper end of the whole surface's bracket), bounds
+/// every solid's certified value from above. It is an estimate and not a bound because an
+/// extrusion's swept region can have boundary the target leaves out (walls under overhangs),
+/// which a solid may come near. On the boot lifted out upwards it is 0.0976 at 1.5 mm, where the
+/// finished solids reached 0.0155: targets like that, whose walls stand off the object, are
+/// dropped in seconds instead of after thickening every shell.
+pub fn touch_estimate(target: &Mesh, object: &Mesh, contacts: &Contacts, surface: &SurfaceHoldability, reach: f64, threshold: f64) -> Option<f64> {
+    let tree = crate::mesh::bvh::TriangleBvh::new(target);
+    let near: Vec<usize> =
+        (0..object.triangles.len()).into_par_iter().filter(|&t| tree.nearest(&object.barycentre(t), reach).is_some()).collect();
+    let near = contacts.gather(&near);
+    let full_upper = surface.full.1;
+    match certify::decide(&near, &surface.exclusion, &[], threshold * full_upper, &bracket_options(SHELL_GAP, BRACKET_CELLS / 4)) {
+        certify::Decision::Below { value, twist } => {
+            // The decision stops at the first witness under the bound; the bracket says how far under.
+            let b = certify::certify(&near, &surface.exclusion, &[twist], &bracket_options(SHELL_GAP, BRACKET_CELLS / 4));
+            Some(b.map_or(value, |b| b.upper.min(value)) / full_upper)
+        }
+        certify::Decision::NothingAllowed => Some(0.0),
+        certify::Decision::AtLeast(_) | certify::Decision::Undecided { .. } => None,
+    }
 }
 
 fn kind_name(k: TargetKind) -> &'static str {
@@ -744,7 +811,16 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
         let names: Vec<&str> = prepared.iter().map(|p| kind_name(p.target.kind)).collect();
         return Err(FreeFormError::NothingCoverable(names.join(", ")));
     }
-    let summary = || prepared.iter().map(|p| format!("{} {:.4}", kind_name(p.target.kind), p.reach)).collect::<Vec<_>>().join(", ");
+    let summary = || {
+        prepared
+            .iter()
+            .map(|p| {
+                let how = if p.touch_limited { " (estimated for its finished solid: the object triangles within a grid step of it)" } else { "" };
+                format!("{} {:.4}{how}", kind_name(p.target.kind), p.reach)
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let viable: Vec<usize> = (0..prepared.len()).filter(|&i| prepared[i].viable).collect();
     let best = prepared.iter().map(|p| p.reach).fold(0.0, f64::max);
     if viable.is_empty() {

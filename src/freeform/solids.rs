@@ -8,7 +8,7 @@ use super::candidate::{build_candidate, CandidateSolid, CandidateSpec, CANDIDATE
 use super::solid_holdability::{solid_holdability, SolidHoldability};
 use super::split::{self, ShellPart, SplitOptions};
 use super::thicken::{ShellSolidOptions, SolidStats};
-use super::{design_shells, FreeFormError, ShellCandidate};
+use super::{design_shells, FreeFormError, ShellCandidate, SolidTouch};
 use crate::mesh::Mesh;
 use crate::scene::ShellSettings;
 use nalgebra::{Point3, Vector3};
@@ -180,8 +180,12 @@ pub fn shell_solids(
 /// itself. Gives the shells and the holdability they were grown to.
 fn grow_shells(object: &Mesh, settings: &ShellSettings, margin: f64) -> Result<(Vec<ShellCandidate>, f64), ShellSolidsError> {
     let base = settings.options.threshold;
+    let mut options = settings.options.clone();
+    // Targets whose finished solids could not reach the threshold are not grown on.
+    let reach_mm = ShellSolidOptions::for_object(object, settings.thickness_mm, settings.clearance_mm).resolution_mm;
+    options.solid_touch = Some(SolidTouch { reach_mm, threshold: base });
     let grow_to = |t: f64| {
-        let mut grown = settings.options.clone();
+        let mut grown = options.clone();
         grown.threshold = t;
         design_shells(object, &grown)
     };
@@ -198,7 +202,7 @@ fn grow_shells(object: &Mesh, settings: &ShellSettings, margin: f64) -> Result<(
             Err(e) => return Err(e.into()),
         }
     }
-    Ok((design_shells(object, &settings.options)?, base))
+    Ok((design_shells(object, &options)?, base))
 }
 
 /// When a growth margin cannot be reached, the shells are grown to this share of the best
