@@ -338,6 +338,12 @@ fn an_unreachable_threshold_reports_the_best_value_per_target() {
         Err(FreeFormError::Unreachable { best, targets, .. }) => {
             assert!(best < 1.0);
             assert!(targets.contains("surface") && targets.contains("extrusion"), "{targets}");
+            // The value bounds what the coverable triangles hold from above: just over it
+            // nothing grows; half of it does.
+            let at = |threshold: f64| design_shells(&cube, &FreeFormOptions { threshold, generated: 4, candidates: 2, ..opts.clone() });
+            assert!(matches!(at(1.01 * best), Err(FreeFormError::Unreachable { .. })), "{best}");
+            let below = at(0.5 * best);
+            assert!(below.as_ref().is_ok_and(|s| !s.is_empty()), "{best}: {:?}", below.map(|s| s.len()));
         }
         other => panic!("expected Unreachable, got {other:?}"),
     }
@@ -688,6 +694,9 @@ fn a_target_whose_solids_cannot_touch_enough_of_the_object_is_not_grown_on() {
         Err(FreeFormError::Unreachable { best, targets, .. }) => {
             assert!(best < 0.1, "{best}");
             assert!(targets.contains("extrusion") && targets.contains("estimated for its finished solid"), "{targets}");
+            // The surface's value is bracketed, not the witness that settled its decision (0.092).
+            let surface: f64 = targets.split("surface ").nth(1).and_then(|t| t.split(',').next()).and_then(|v| v.parse().ok()).unwrap();
+            assert!(surface < 0.05, "{targets}");
         }
         other => panic!("expected the boot's targets refused, got {:?}", other.map(|s| s.len())),
     }

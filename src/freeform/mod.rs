@@ -287,7 +287,7 @@ pub enum FreeFormError {
     #[error("every rigid motion is free (free cones cover all twists), so there is nothing to hold; remove some free motions")]
     EverythingFree,
     /// No target reaches the threshold.
-    #[error("holdability_threshold = {threshold} cannot be reached: the best normalised holdability any shell reaches is {best:.4} ({targets}); set holdability_threshold = {} or lower for this object, or free fewer motions (free_directions, free_motions), shrink the uncoverable regions or set convex_hull = true", reachable_threshold(*best))]
+    #[error("holdability_threshold = {threshold} cannot be reached: the best normalised holdability any shell could reach is at most {best:.4} ({targets}); set holdability_threshold = {} or lower for this object, or free fewer motions (free_directions, free_motions), shrink the uncoverable regions or set convex_hull = true", reachable_threshold(*best))]
     Unreachable {
         /// The threshold asked for.
         threshold: f64,
@@ -810,6 +810,16 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     if prepared.iter().all(|p| !p.eligible.iter().any(|&e| e)) {
         let names: Vec<&str> = prepared.iter().map(|p| kind_name(p.target.kind)).collect();
         return Err(FreeFormError::NothingCoverable(names.join(", ")));
+    }
+    if !prepared.iter().any(|p| p.viable) {
+        // Each target's value is the witness that settled its decision, only just under the
+        // threshold: bracket what its coverable triangles hold, so the error says how far.
+        prepared.par_iter_mut().filter(|p| !p.touch_limited && p.reach > 0.0).for_each(|p| {
+            let elig: Vec<usize> = (0..p.eligible.len()).filter(|&t| p.eligible[t]).collect();
+            if let Some(b) = certify::certify(&p.contacts.gather(&elig), &p.excl, &[], &bracket_options(SHELL_GAP, BRACKET_CELLS / 4)) {
+                p.reach = p.reach.min(b.upper / p.full_h);
+            }
+        });
     }
     let summary = || {
         prepared
