@@ -335,7 +335,10 @@ fn an_unreachable_threshold_reports_the_best_value_per_target() {
     let cube = grid_cube(2);
     let opts = FreeFormOptions { free_directions: vec![up(), Vector3::x()], threshold: 1.0, convex_hull: HullMode::Never, ..Default::default() };
     match design_shells(&cube, &opts) {
-        Err(FreeFormError::Unreachable { best, targets, .. }) => {
+        Err(e @ FreeFormError::Unreachable { .. }) => {
+            assert!(e.to_string().contains("or lower for this object"), "{e}");
+            let FreeFormError::Unreachable { best, targets, estimated, .. } = e else { unreachable!() };
+            assert!(!estimated);
             assert!(best < 1.0);
             assert!(targets.contains("surface") && targets.contains("extrusion"), "{targets}");
             // The value bounds what the coverable triangles hold from above: just over it
@@ -691,7 +694,11 @@ fn a_target_whose_solids_cannot_touch_enough_of_the_object_is_not_grown_on() {
         ..Default::default()
     };
     match design_shells(&boot, &with(1.5)) {
-        Err(FreeFormError::Unreachable { best, targets, .. }) => {
+        Err(e @ FreeFormError::Unreachable { .. }) => {
+            let text = e.to_string();
+            assert!(text.contains("bounds the finished solids from above") && !text.contains("or lower for this object"), "{text}");
+            let FreeFormError::Unreachable { best, targets, estimated, .. } = e else { unreachable!() };
+            assert!(estimated);
             assert!(best < 0.1, "{best}");
             assert!(targets.contains("extrusion") && targets.contains("estimated for its finished solid"), "{targets}");
             // The surface's value is bracketed, not the witness that settled its decision (0.092).

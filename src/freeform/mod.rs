@@ -287,7 +287,7 @@ pub enum FreeFormError {
     #[error("every rigid motion is free (free cones cover all twists), so there is nothing to hold; remove some free motions")]
     EverythingFree,
     /// No target reaches the threshold.
-    #[error("holdability_threshold = {threshold} cannot be reached: the best normalised holdability any shell could reach is at most {best:.4} ({targets}); set holdability_threshold = {} or lower for this object, or free fewer motions (free_directions, free_motions), shrink the uncoverable regions or set convex_hull = true", reachable_threshold(*best))]
+    #[error("holdability_threshold = {threshold} cannot be reached: the best normalised holdability any shell could reach is at most {best:.4} ({targets}); {}", unreachable_advice(*best, *estimated))]
     Unreachable {
         /// The threshold asked for.
         threshold: f64,
@@ -295,7 +295,23 @@ pub enum FreeFormError {
         best: f64,
         /// Per-target best values.
         targets: String,
+        /// True when `best` is a [`touch_estimate`] (what a finished solid could hold at most).
+        estimated: bool,
     },
+}
+
+/// What to change when no target reaches the threshold (`best`: the best value, `estimated`
+/// when it bounds finished solids rather than shells).
+fn unreachable_advice(best: f64, estimated: bool) -> String {
+    let change = "free fewer motions (free_directions, free_motions), shrink the uncoverable regions or set convex_hull = true";
+    if estimated {
+        format!(
+            "{change}, or give it a mechanical holder; a holdability_threshold under {} lets shells grow there, but that value bounds the finished solids from above and they hold less (about a fifth of it on the two scans measured)",
+            reachable_threshold(best)
+        )
+    } else {
+        format!("set holdability_threshold = {} or lower for this object, or {change}", reachable_threshold(best))
+    }
 }
 
 /// A threshold just below `best` (rounded down to two significant digits) that growth can reach.
@@ -833,8 +849,9 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
     };
     let viable: Vec<usize> = (0..prepared.len()).filter(|&i| prepared[i].viable).collect();
     let best = prepared.iter().map(|p| p.reach).fold(0.0, f64::max);
+    let estimated = prepared.iter().any(|p| p.touch_limited && p.reach == best);
     if viable.is_empty() {
-        return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
+        return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary(), estimated });
     }
     let grown: Vec<Grown> = (0..opts.generated)
         .into_par_iter()
@@ -850,7 +867,7 @@ fn generate(object_world: &Mesh, opts: &FreeFormOptions) -> Result<Generated, Fr
         }
     }
     if distinct.is_empty() {
-        return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary() });
+        return Err(FreeFormError::Unreachable { threshold: opts.threshold, best, targets: summary(), estimated });
     }
     Ok(Generated { frame, prepared, user_rays, distinct, sweep: opts.free_directions.first().map(|d| d.normalize()) })
 }
