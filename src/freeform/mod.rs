@@ -306,7 +306,7 @@ fn unreachable_advice(best: f64, estimated: bool) -> String {
     let change = "free fewer motions (free_directions, free_motions), shrink the uncoverable regions or set convex_hull = true";
     if estimated {
         format!(
-            "{change}, or give it a mechanical holder; a holdability_threshold under {} lets shells grow there, but that value bounds the finished solids from above and they hold less (about a fifth of it on the two scans measured)",
+            "{change}, or give it a mechanical holder; a holdability_threshold under {} lets shells grow there, but that value bounds the finished solids from above and they hold less than it",
             reachable_threshold(best)
         )
     } else {
