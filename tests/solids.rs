@@ -268,7 +268,6 @@ fn a_decimated_shell_keeps_the_clearance_and_lets_the_object_slide_out() {
 }
 
 #[test]
-#[ignore = "open defect (issue 10): the egg shell's level-set mesh self-intersects where unpinch parted pinched sheets (15 triangles); decimation now refuses it and keeps the grid mesh, which CGAL asserts on"]
 fn a_free_form_assembly_renders_in_openscad_as_in_the_embedded_engine() {
     // A small ellipsoid (40 x 30 x 24 mm) lifted out upwards, held by a free-form shell on a
     // suction cup: the assembly with its print-resolution shell_held.scad, in both engines.

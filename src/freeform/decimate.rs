@@ -173,6 +173,8 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
     let (mut manifold_rounds, mut far_rounds, mut defect_rounds) = (0, 0, 0);
     // The passing decimation with the fewest triangles, when every one so far is over the limit.
     let mut best: Option<Decimated> = None;
+    // What the measurements so far found, reused where a rerun leaves the mesh as it was.
+    let mut memo = MeasureMemo::default();
     for _ in 0..MAX_RUNS {
         let out = simplify_tiled(mesh, &indices, &positions, &lock, bound);
         if out.len() / 3 >= mesh.triangles.len() {
@@ -209,14 +211,14 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         let reference: &TriangleBvh =
             if std::ptr::eq(mesh, input) { tree } else { reference_tree.get_or_init(|| TriangleBvh::new(input)) };
         let mut coarse_tree = TriangleBvh::new(&candidate);
-        let mut m = measure(input, reference, tree, &candidate, &coarse_tree, limit, &spike_tips);
+        let mut m = measure(input, reference, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
         // Thin triangles standing across the surface (three corners nearly on one line, left
         // by collapses along a straight row of level-set vertices) are flipped away: that keeps
         // the surface where it was, so only what is left is locked.
         let flipped = flip_thin(&mut candidate, &m.tilted);
         if flipped > 0 {
             coarse_tree = TriangleBvh::new(&candidate);
-            m = measure(input, reference, tree, &candidate, &coarse_tree, limit, &spike_tips);
+            m = measure(input, reference, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
             if trace {
                 eprintln!("[decimate] {flipped} thin tilted triangles flipped");
             }
@@ -515,10 +517,12 @@ fn compact(mesh: &Mesh, indices: &[u32]) -> (Mesh, Vec<u32>) {
 /// Two-sided sampled distance between `fine` (with its tree) and `coarse`, mm: every fine vertex
 /// to the coarse surface, and every coarse triangle's centre and edge midpoints to the fine one.
 pub fn deviation(fine: &Mesh, fine_tree: &TriangleBvh, coarse: &Mesh) -> f64 {
-    measure(fine, fine_tree, fine_tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY, &[]).deviation
+    let ids: Vec<u32> = (0..coarse.vertices.len() as u32).collect();
+    measure(fine, fine_tree, fine_tree, coarse, &ids, &TriangleBvh::new(coarse), f64::INFINITY, &[], &mut MeasureMemo::default()).deviation
 }
 
 /// What [`measure`] found.
+#[derive(Debug, PartialEq)]
 struct Measured {
     /// The two-sided sampled deviation, mm (see [`deviation`]).
     deviation: f64,
@@ -532,29 +536,88 @@ struct Measured {
     tilted: Vec<bool>,
 }
 
+/// What earlier measurements within one decimation found, reused where a later candidate is
+/// unchanged (see [`measure`]). Coarse triangles are known by their corners' stable ids (indices
+/// into the mesh being decimated), in their listed order.
+#[derive(Default)]
+struct MeasureMemo {
+    /// Per triangle of the previous candidate: its gap to the reference surface and whether it
+    /// is tilted.
+    triangles: std::collections::HashMap<[u32; 3], (f64, bool)>,
+    /// The previous candidate's triangles, and per reference vertex its distance to that
+    /// candidate's surface and the triangle where it was reached (empty before the first).
+    previous: std::collections::HashSet<[u32; 3]>,
+    vertex_distance: Vec<f64>,
+    vertex_nearest: Vec<[u32; 3]>,
+}
+
+/// A triangle id no candidate has.
+const NO_TRIANGLE: [u32; 3] = [u32::MAX; 3];
+
 /// [`deviation`] of `coarse` (with its tree) from `reference` (with its tree), where it exceeds
 /// `limit`, and the tilt of each coarse triangle against the surface of `surface_tree` (the
 /// reference without its folded spikes, whose normals say nothing about the surface).
+/// `coarse_ids` gives each coarse vertex a stable id; `memo` carries what earlier calls of the
+/// same decimation measured. Reuse is exact, not an estimate: a triangle's gap and tilt depend
+/// only on its corners; a reference vertex whose nearest triangle on the previous candidate is
+/// still there is as far from the kept triangles as before (they are a subset of the previous
+/// ones), so its distance is the smaller of that and its distance to the new triangles alone.
+/// The result is the one a fresh measurement gives, to the bit.
+#[allow(clippy::too_many_arguments)]
 fn measure(
     reference: &Mesh,
     reference_tree: &TriangleBvh,
     surface_tree: &TriangleBvh,
     coarse: &Mesh,
+    coarse_ids: &[u32],
     coarse_tree: &TriangleBvh,
     limit: f64,
     spike_tips: &[bool],
+    memo: &mut MeasureMemo,
 ) -> Measured {
-    let far = |tree: &TriangleBvh, p: &Point3<f64>| tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
-    let to_coarse: Vec<f64> = reference
+    let key = |t: usize| coarse.triangles[t].map(|v| coarse_ids[v as usize]);
+    let keys: Vec<[u32; 3]> = (0..coarse.triangles.len()).map(key).collect();
+    let current: std::collections::HashMap<[u32; 3], usize> = keys.iter().enumerate().map(|(t, k)| (*k, t)).collect();
+    // The nearest point of `tree` within `bound` of `p`: its distance and the coarse triangle's
+    // id (`subset` maps the tree's triangles to the coarse ones when it holds only some).
+    let nearest_key = |tree: &TriangleBvh, subset: Option<&[usize]>, p: &Point3<f64>, bound: f64| {
+        tree.nearest(p, bound).map(|n| (n.distance, keys[subset.map_or(n.triangle, |s| s[n.triangle])]))
+    };
+    // The triangles the previous candidate did not have, in a tree of their own.
+    let fresh: Vec<usize> = (0..keys.len()).filter(|&t| !memo.previous.contains(&keys[t])).collect();
+    let incremental = !memo.previous.is_empty() && memo.vertex_distance.len() == reference.vertices.len() && 2 * fresh.len() < keys.len();
+    let fresh_tree = incremental.then(|| {
+        let sub = Mesh::new(coarse.vertices.clone(), fresh.iter().map(|&t| coarse.triangles[t]).collect());
+        TriangleBvh::new(&sub)
+    });
+    let to_coarse: Vec<(f64, [u32; 3])> = reference
         .vertices
         .par_iter()
         .enumerate()
-        .map(|(v, p)| if spike_tips.get(v).copied().unwrap_or(false) { 0.0 } else { far(coarse_tree, p) })
+        .map(|(v, p)| {
+            if spike_tips.get(v).copied().unwrap_or(false) {
+                return (0.0, NO_TRIANGLE);
+            }
+            if let Some(sub) = &fresh_tree {
+                let (d, k) = (memo.vertex_distance[v], memo.vertex_nearest[v]);
+                if current.contains_key(&k) {
+                    return match nearest_key(sub, Some(&fresh), p, d) {
+                        Some((e, k_new)) if e < d => (e, k_new),
+                        _ => (d, k),
+                    };
+                }
+            }
+            nearest_key(coarse_tree, None, p, f64::INFINITY).unwrap_or((f64::INFINITY, NO_TRIANGLE))
+        })
         .collect();
     let same = std::ptr::eq(reference_tree, surface_tree);
+    let far = |tree: &TriangleBvh, p: &Point3<f64>| tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
     let per_triangle: Vec<(f64, bool)> = (0..coarse.triangles.len())
         .into_par_iter()
         .map(|t| {
+            if let Some(&known) = memo.triangles.get(&keys[t]) {
+                return known;
+            }
             let [p, q, r] = coarse.corners(t);
             let centre = Point3::from((p.coords + q.coords + r.coords) / 3.0);
             let samples = [nalgebra::center(&p, &q), nalgebra::center(&q, &r), nalgebra::center(&r, &p)];
@@ -573,14 +636,21 @@ fn measure(
             }
         })
         .collect();
-    let a = to_coarse.iter().copied().fold(0.0, f64::max);
+    // Only this candidate's triangles are kept: a rerun mostly repeats the last candidate,
+    // and the memo stays one candidate in size.
+    memo.triangles = keys.iter().copied().zip(per_triangle.iter().copied()).collect();
+    let a = to_coarse.iter().map(|x| x.0).fold(0.0, f64::max);
     let b = per_triangle.iter().map(|x| x.0).fold(0.0, f64::max);
-    Measured {
+    let measured = Measured {
         deviation: a.max(b),
-        far_vertices: (0..to_coarse.len()).filter(|&v| !(to_coarse[v] <= limit)).collect(),
+        far_vertices: (0..to_coarse.len()).filter(|&v| !(to_coarse[v].0 <= limit)).collect(),
         far_triangles: per_triangle.iter().map(|x| !(x.0 <= limit)).collect(),
         tilted: per_triangle.into_iter().map(|x| x.1).collect(),
-    }
+    };
+    memo.vertex_distance = to_coarse.iter().map(|x| x.0).collect();
+    memo.vertex_nearest = to_coarse.into_iter().map(|x| x.1).collect();
+    memo.previous = current.into_keys().collect();
+    measured
 }
 
 #[cfg(test)]
@@ -605,7 +675,9 @@ mod tests {
     /// point nearest its centre.
     fn tilted(fine: &Mesh, coarse: &Mesh) -> usize {
         let tree = TriangleBvh::new(fine);
-        measure(fine, &tree, &tree, coarse, &TriangleBvh::new(coarse), f64::INFINITY, &[]).tilted.iter().filter(|&&x| x).count()
+        let ids: Vec<u32> = (0..coarse.vertices.len() as u32).collect();
+        let m = measure(fine, &tree, &tree, coarse, &ids, &TriangleBvh::new(coarse), f64::INFINITY, &[], &mut MeasureMemo::default());
+        m.tilted.iter().filter(|&&x| x).count()
     }
 
     #[test]
@@ -667,6 +739,41 @@ mod tests {
         assert!(d.decimated && !d.within_triangle_limit, "{} tris", d.mesh.triangles.len());
         assert!(d.mesh.triangles.len() > 100 && d.deviation_mm <= 0.05, "{} tris, {} mm", d.mesh.triangles.len(), d.deviation_mm);
         assert!(crate::mesh::check::inspect(&d.mesh).printable());
+    }
+
+    #[test]
+    fn a_measurement_reusing_earlier_ones_equals_a_fresh_one() {
+        // Reruns with a growing locked cap change the simplification only near the cap: the
+        // memo must then give what a fresh measurement gives, bit for bit.
+        let fine = Solid::sphere(20.0, 160).unwrap().to_mesh();
+        let tree = TriangleBvh::new(&fine);
+        let centre = fine.bbox().center();
+        let positions: Vec<[f32; 3]> = fine.vertices.iter().map(|p| [(p.x - centre.x) as f32, (p.y - centre.y) as f32, (p.z - centre.z) as f32]).collect();
+        let indices: Vec<u32> = fine.triangles.iter().flatten().copied().collect();
+        let mut memo = MeasureMemo::default();
+        let mut lock = vec![false; fine.vertices.len()];
+        let mut previous: std::collections::HashSet<[u32; 3]> = Default::default();
+        let mut reruns_mostly_unchanged = 0;
+        for round in 0..4 {
+            for (v, p) in fine.vertices.iter().enumerate() {
+                if p.z > 19.0 - 3.0 * round as f64 {
+                    lock[v] = true;
+                }
+            }
+            let out = simplify_tiled(&fine, &indices, &positions, &lock, 0.02);
+            let (coarse, used) = compact(&fine, &out);
+            let keys: std::collections::HashSet<[u32; 3]> = coarse.triangles.iter().map(|t| t.map(|v| used[v as usize])).collect();
+            if round > 0 && 2 * keys.difference(&previous).count() < keys.len() {
+                reruns_mostly_unchanged += 1;
+            }
+            previous = keys;
+            let coarse_tree = TriangleBvh::new(&coarse);
+            let reused = measure(&fine, &tree, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut memo);
+            let fresh = measure(&fine, &tree, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut MeasureMemo::default());
+            assert!(!fresh.far_vertices.is_empty() && fresh.deviation > 0.01, "the limit is met everywhere: nothing to compare");
+            assert_eq!(reused, fresh, "round {round}");
+        }
+        assert_eq!(reruns_mostly_unchanged, 3, "the reruns took the reusing path");
     }
 
     #[test]

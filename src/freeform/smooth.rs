@@ -52,6 +52,11 @@ pub(crate) fn diffuse(
             adj[j as usize].push((i, w));
         }
     }
+    // In neighbour order, not the map's (random per map): the sums below then come out the
+    // same to the bit on every run.
+    for a in &mut adj {
+        a.sort_unstable_by_key(|&(j, _)| j);
+    }
     let free: Vec<bool> = (0..nv).map(|v| !fixed[v] && mass[v] > 0.0 && !adj[v].is_empty()).collect();
     // Only the free vertices take part in the iteration (a band when far values are fixed).
     let free_list: Vec<usize> = (0..nv).filter(|&v| free[v]).collect();
@@ -134,6 +139,22 @@ pub(crate) fn diffuse(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_same_input_smooths_to_the_same_bits_every_time() {
+        // A sphere's jagged cap indicator: every run (each with its own hash maps) must give the
+        // same values, or thickened shells differ from run to run.
+        let m = crate::manifold::Solid::sphere(10.0, 48).unwrap().to_mesh();
+        let (pos, tris) = (&m.vertices, &m.triangles);
+        let vals: Vec<f64> = pos.iter().map(|p| if p.z + 0.3 * p.x.sin() > 2.0 { 1.0 } else { -1.0 }).collect();
+        let fixed = vec![false; pos.len()];
+        let first = diffuse(pos, tris, &vals, &fixed, 4.5);
+        assert!(first.iter().zip(&vals).any(|(a, b)| a != b), "nothing was smoothed");
+        for run in 0..8 {
+            let again = diffuse(pos, tris, &vals, &fixed, 4.5);
+            assert!(first.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()), "run {run} differs");
+        }
+    }
 
     #[test]
     fn a_linear_function_on_an_irregular_flat_mesh_is_unchanged() {

@@ -633,8 +633,12 @@ impl LatticeCache {
         Some(LatticeCache { spacing: h, lo, dims, cells })
     }
 
-    /// The cell of lattice point `p`, or `None` when `p` is off the lattice or outside.
-    fn cell(&self, p: &Point3<f64>) -> Option<&std::sync::OnceLock<Probe>> {
+    /// The cell of the lattice point within a millionth of a spacing of `p`, and that lattice
+    /// point exactly, or `None` when `p` is off the lattice or outside. A cell's probe is always
+    /// computed at its exact lattice point, so what it holds does not depend on which of the
+    /// mesher's nearly coincident points reached it first (shells on one target are thickened in
+    /// parallel and share the cache).
+    fn cell(&self, p: &Point3<f64>) -> Option<(&std::sync::OnceLock<Probe>, Point3<f64>)> {
         let mut twice = [0i64; 3];
         for k in 0..3 {
             let h = 2.0 * p[k] / self.spacing;
@@ -657,7 +661,8 @@ impl LatticeCache {
             }
             idx = idx * self.dims[k] + i as usize;
         }
-        self.cells.get(odd as usize * self.dims[0] * self.dims[1] * self.dims[2] + idx)
+        let exact = Point3::from(Vector3::from(twice.map(|t| t as f64 * 0.5 * self.spacing)));
+        self.cells.get(odd as usize * self.dims[0] * self.dims[1] * self.dims[2] + idx).map(|c| (c, exact))
     }
 
     /// Snaps `bounds` outwards onto the lattice, so a level set over them samples its points.
@@ -904,23 +909,23 @@ fn shell_level_set(
         count(1);
         // The target's nearest point within reach, its side and the boundary distance: shared
         // by every shell on this target (candidate-independent), so cached on the lattice.
-        let probe = || -> Probe {
-            match dist.bvh.nearest(&p, reach) {
+        let probe = |p: &Point3<f64>| -> Probe {
+            match dist.bvh.nearest(p, reach) {
                 None => Probe { triangle: u32::MAX, bary: [0.0; 2], distance: 0.0, phi: 0.0 },
                 Some(n) => Probe {
                     triangle: n.triangle as u32,
                     bary: [n.bary[0] as f32, n.bary[1] as f32],
                     distance: n.distance as f32,
-                    phi: if dist.is_outside(&p, &n) { dist.distance(&p, &n) as f32 } else { f32::NAN },
+                    phi: if dist.is_outside(p, &n) { dist.distance(p, &n) as f32 } else { f32::NAN },
                 },
             }
         };
         let pr = match cache.and_then(|c| c.cell(&p)) {
-            Some(cell) => *cell.get_or_init(|| {
+            Some((cell, lattice_point)) => *cell.get_or_init(|| {
                 count(5);
-                probe()
+                probe(&lattice_point)
             }),
-            None => probe(),
+            None => probe(&p),
         };
         if pr.triangle == u32::MAX {
             return -margin;
@@ -986,6 +991,27 @@ mod tests {
             }
         }
         m
+    }
+
+    #[test]
+    fn a_lattice_cell_is_probed_at_its_exact_point_whichever_nearby_point_asks() {
+        let bounds = Aabb { min: Point3::new(-10.0, -5.0, 0.0), max: Point3::new(10.0, 5.0, 8.0) };
+        let opts = ShellSolidOptions { resolution_mm: 0.75, ..Default::default() };
+        let cache = LatticeCache::new(&bounds, &opts).expect("0.75 mm is a multiple of 1/64 mm");
+        let corner = Point3::new(3.0 * 0.75, -2.0 * 0.75, 5.0 * 0.75);
+        let centre = corner + Vector3::repeat(0.375);
+        for (point, what) in [(corner, "corner"), (centre, "cell centre")] {
+            let (cell, exact) = cache.cell(&point).expect("on the lattice");
+            assert_eq!(exact, point, "{what}");
+            // The mesher's points a rounding error away share the cell and its exact point.
+            for nudge in [Vector3::new(1e-9, 0.0, 0.0), Vector3::new(0.0, -2e-9, 1e-9)] {
+                let (near, at) = cache.cell(&(point + nudge)).expect("within a millionth of a spacing");
+                assert!(std::ptr::eq(near, cell), "{what}: another cell");
+                assert_eq!(at, point, "{what}: probed off the lattice point");
+            }
+        }
+        assert!(cache.cell(&(corner + Vector3::new(0.1, 0.0, 0.0))).is_none(), "off the lattice");
+        assert!(cache.cell(&Point3::new(300.0, 0.0, 0.0)).is_none(), "outside");
     }
 
     /// Two cubes meeting along an edge (one mesh, manifold by index, four triangles on that edge

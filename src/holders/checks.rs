@@ -23,7 +23,7 @@ pub const NO_CONTACT_MM: f64 = 0.05;
 /// An object as a body points can be inside of.
 pub enum Body<'a> {
     /// A closed mesh with its tree (robust inside/outside signs).
-    Mesh(&'a Mesh, TriangleBvh),
+    Mesh(&'a Mesh, Box<TriangleBvh>),
     /// A labelled shape (infinite).
     Shape(&'a Shape),
 }
@@ -33,7 +33,7 @@ impl<'a> Body<'a> {
     pub fn of(o: &'a PlacedObject) -> Option<Body<'a>> {
         match (&o.mesh, &o.shape) {
             (Some(m), Some(s)) if inspect(m).problems().is_some() => Some(Body::Shape(s)),
-            (Some(m), _) => Some(Body::Mesh(m, TriangleBvh::with_robust_signs(m))),
+            (Some(m), _) => Some(Body::Mesh(m, Box::new(TriangleBvh::with_robust_signs(m)))),
             (None, Some(s)) => Some(Body::Shape(s)),
             (None, None) => None,
         }
@@ -224,7 +224,7 @@ mod tests {
     #[test]
     fn contact_measures_depth_and_gap_both_ways() {
         let body_mesh = cube(0.0, 10.0);
-        let body = Body::Mesh(&body_mesh, TriangleBvh::with_robust_signs(&body_mesh));
+        let body = Body::Mesh(&body_mesh, Box::new(TriangleBvh::with_robust_signs(&body_mesh)));
         let apart = contact(&cube(12.0, 14.0), &body);
         assert_eq!(apart.depth_mm, 0.0);
         assert!((apart.gap_mm - 2.0 * 3f64.sqrt()).abs() < 1e-9, "{apart:?}");

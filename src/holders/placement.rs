@@ -204,7 +204,7 @@ fn holders_clash(meshes: [&Mesh; 2], anchors: [(Point3<f64>, Vector3<f64>); 2]) 
     if (pb - pa).dot(&da) < MIN_ROD_GAP_MM || (pa - pb).dot(&db) < MIN_ROD_GAP_MM {
         return true;
     }
-    let body = Body::Mesh(meshes[1], crate::mesh::bvh::TriangleBvh::with_robust_signs(meshes[1]));
+    let body = Body::Mesh(meshes[1], Box::new(crate::mesh::bvh::TriangleBvh::with_robust_signs(meshes[1])));
     checks::contact(meshes[0], &body).depth_mm > 0.0
 }
 

@@ -7,13 +7,51 @@
 
 use crate::mesh::{Aabb, Mesh};
 use nalgebra::{Point3, Vector3};
-use std::collections::HashMap;
 
 type P3 = Point3<f64>;
 type V3 = Vector3<f64>;
 
 /// Triangles per leaf.
 const LEAF: usize = 4;
+
+/// A traversal stack that lives on the call stack: a median-split tree over `u32` triangle
+/// indices is at most 31 levels deep and a descent keeps at most one pending node per level
+/// plus the current one, so the inline part always suffices; `spill` only keeps it correct
+/// beyond that.
+struct Stack<T: Copy + Default> {
+    inline: [T; 64],
+    len: usize,
+    spill: Vec<T>,
+}
+
+impl<T: Copy + Default> Stack<T> {
+    #[inline]
+    fn new() -> Self {
+        Stack { inline: [T::default(); 64], len: 0, spill: Vec::new() }
+    }
+
+    #[inline]
+    fn push(&mut self, x: T) {
+        if self.len < self.inline.len() {
+            self.inline[self.len] = x;
+            self.len += 1;
+        } else {
+            self.spill.push(x);
+        }
+    }
+
+    #[inline]
+    fn pop(&mut self) -> Option<T> {
+        if let Some(x) = self.spill.pop() {
+            return Some(x);
+        }
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        Some(self.inline[self.len])
+    }
+}
 
 #[derive(Clone, Debug)]
 struct Node {
@@ -53,9 +91,14 @@ pub struct Nearest {
 /// A BVH over the triangles of one mesh, with pseudo-normals for signed distances.
 #[derive(Clone, Debug)]
 pub struct TriangleBvh {
+    /// The triangles' corners in leaf order (a leaf's triangles lie next to each other in
+    /// memory); triangle `t` of the mesh is at `slot[t]`.
     tris: Vec<[P3; 3]>,
     nodes: Vec<Node>,
+    /// Per leaf-order position: the mesh's triangle index.
     order: Vec<u32>,
+    /// Per mesh triangle: its position in `tris`.
+    slot: Vec<u32>,
     face_normals: Vec<V3>,
     /// Per triangle, per edge `k`: pseudo-normal of that edge.
     edge_normals: Vec<[V3; 3]>,
@@ -79,9 +122,12 @@ impl TriangleBvh {
         // Exact-position weld for connectivity.
         let (vid, id_count) = mesh.position_ids();
         let mut vertex_normals = vec![V3::zeros(); id_count];
-        let mut edge_sum: HashMap<(u32, u32), V3> = HashMap::new();
         let corner_ids: Vec<[u32; 3]> =
             mesh.triangles.iter().map(|t| [vid[t[0] as usize], vid[t[1] as usize], vid[t[2] as usize]]).collect();
+        // Edge pseudo-normals: the sum of the normals of the triangles on each (welded) edge,
+        // gathered by sorting the edges rather than hashing them (a tree is built per
+        // decimation run, and hashing was a tenth of its cost).
+        let mut edges: Vec<(u64, u32)> = Vec::with_capacity(3 * tris.len());
         for (t, c) in corner_ids.iter().enumerate() {
             let n = face_normals[t];
             let p = &tris[t];
@@ -93,24 +139,24 @@ impl TriangleBvh {
                     vertex_normals[c[k] as usize] += ang * n;
                 }
                 let (u, v) = (c[k], c[(k + 1) % 3]);
-                *edge_sum.entry((u.min(v), u.max(v))).or_insert_with(V3::zeros) += n;
+                edges.push(((u.min(v) as u64) << 32 | u.max(v) as u64, (3 * t + k) as u32));
             }
         }
-        let edge_normals = corner_ids
-            .iter()
-            .map(|c| {
-                let mut e = [V3::zeros(); 3];
-                for k in 0..3 {
-                    let (u, v) = (c[k], c[(k + 1) % 3]);
-                    e[k] = edge_sum[&(u.min(v), u.max(v))];
-                }
-                e
-            })
-            .collect();
+        edges.sort_unstable();
+        let mut edge_normals = vec![[V3::zeros(); 3]; tris.len()];
+        for run in edges.chunk_by(|a, b| a.0 == b.0) {
+            // Summed in corner order (the entries are distinct, so the sort orders a run by
+            // corner): the same sums, to the bit, as accumulating triangle by triangle.
+            let sum = run.iter().fold(V3::zeros(), |acc, &(_, corner)| acc + face_normals[corner as usize / 3]);
+            for &(_, corner) in run {
+                edge_normals[corner as usize / 3][corner as usize % 3] = sum;
+            }
+        }
         let mut bvh = TriangleBvh {
             tris,
             nodes: Vec::new(),
             order: Vec::new(),
+            slot: Vec::new(),
             face_normals,
             edge_normals,
             corner_ids,
@@ -168,6 +214,17 @@ impl TriangleBvh {
             stack.push((left, s, mid));
             stack.push((left + 1, mid, e));
         }
+        self.tris = self.order.iter().map(|&t| self.tris[t as usize]).collect();
+        self.slot = vec![0; n];
+        for (s, &t) in self.order.iter().enumerate() {
+            self.slot[t as usize] = s as u32;
+        }
+    }
+
+    /// The corners of mesh triangle `t`.
+    #[inline]
+    fn tri(&self, t: usize) -> &[P3; 3] {
+        &self.tris[self.slot[t] as usize]
     }
 
     /// [`Self::new`], then finds the triangles near which the pseudo-normal sign is unreliable:
@@ -184,7 +241,7 @@ impl TriangleBvh {
         let eps = 1e-6 * diag;
         let bad: Vec<bool> = (0..n)
             .map(|t| {
-                let tri = b.tris[t];
+                let tri = *b.tri(t);
                 let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
                 b.meets_another(t, true, eps) || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
             })
@@ -227,7 +284,7 @@ impl TriangleBvh {
     /// True when triangle `t` meets another triangle (see [`Self::self_intersecting`]); with
     /// `adjacent` false only triangles without a common corner are tested.
     fn meets_another(&self, t: usize, adjacent: bool, eps: f64) -> bool {
-        let tri = &self.tris[t];
+        let tri = self.tri(t);
         let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
         let r = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
         let me = SweptTriangle::new(tri, &V3::zeros());
@@ -238,22 +295,30 @@ impl TriangleBvh {
                 return;
             }
             let other = &self.corner_ids[u];
-            let shared: Vec<usize> = (0..3).filter(|&k| other.contains(&ids[k])).collect();
+            let mut shared = [0usize; 3];
+            let mut nshared = 0;
+            for k in 0..3 {
+                if other.contains(&ids[k]) {
+                    shared[nshared] = k;
+                    nshared += 1;
+                }
+            }
+            let shared = &shared[..nshared];
             meets = match shared.len() {
-                0 => me.touches_triangle(&self.tris[u]),
+                0 => me.touches_triangle(self.tri(u)),
                 _ if !adjacent => false,
                 1 => {
                     let k = shared[0];
                     let j = other.iter().position(|x| *x == ids[k]).unwrap_or(0);
                     let (a1, a2) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
-                    let o = &self.tris[u];
+                    let o = self.tri(u);
                     let (b1, b2) = (o[(j + 1) % 3], o[(j + 2) % 3]);
                     segment_touches_triangle(&a1, &a2, o) || segment_touches_triangle(&b1, &b2, tri)
                 }
                 2 => {
                     let k = (0..3).find(|k| !shared.contains(k)).unwrap_or(0);
                     let j = (0..3).find(|&j| !ids.contains(&other[j])).unwrap_or(0);
-                    folded(&tri[(k + 1) % 3], &tri[(k + 2) % 3], &tri[k], &self.tris[u][j])
+                    folded(&tri[(k + 1) % 3], &tri[(k + 2) % 3], &tri[k], &self.tri(u)[j])
                 }
                 _ => true,
             };
@@ -274,7 +339,8 @@ impl TriangleBvh {
             return;
         }
         let inv = V3::new(1.0 / dir.x, 1.0 / dir.y, 1.0 / dir.z);
-        let mut stack = vec![0u32];
+        let mut stack: Stack<u32> = Stack::new();
+        stack.push(0);
         while let Some(ni) = stack.pop() {
             let node = &self.nodes[ni as usize];
             // Slab test of the ray p + s dir, s in [s_min, s_max].
@@ -289,8 +355,8 @@ impl TriangleBvh {
                 continue;
             }
             if node.count > 0 {
-                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
-                    let [a, b, c] = self.tris[t as usize];
+                for s in node.start as usize..(node.start + node.count) as usize {
+                    let [a, b, c] = self.tris[s];
                     let (e1, e2) = (b - a, c - a);
                     let h = dir.cross(&e2);
                     let det = e1.dot(&h);
@@ -382,7 +448,7 @@ impl TriangleBvh {
 
     /// The corners of triangle `t`.
     pub fn triangle(&self, t: usize) -> &[P3; 3] {
-        &self.tris[t]
+        self.tri(t)
     }
 
     /// The nearest surface point within `max_distance` of `p` (`None` when none is that close).
@@ -392,7 +458,7 @@ impl TriangleBvh {
         }
         let mut best_d2 = max_distance * max_distance;
         let mut best: Option<Nearest> = None;
-        let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
+        let mut stack: Stack<(u32, f64)> = Stack::new();
         let root_d2 = box_dist2(&self.nodes[0].bbox, p);
         if root_d2 > best_d2 {
             return None;
@@ -404,8 +470,9 @@ impl TriangleBvh {
             }
             let node = &self.nodes[ni as usize];
             if node.count > 0 {
-                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
-                    let (q, bary, feature) = closest_on_triangle(p, &self.tris[t as usize]);
+                for s in node.start as usize..(node.start + node.count) as usize {
+                    let t = self.order[s];
+                    let (q, bary, feature) = closest_on_triangle(p, &self.tris[s]);
                     let dd = (q - p).norm_squared();
                     if dd <= best_d2 {
                         best_d2 = dd;
@@ -447,15 +514,17 @@ impl TriangleBvh {
             return;
         }
         let r2 = radius * radius;
-        let mut stack = vec![0u32];
+        let mut stack: Stack<u32> = Stack::new();
+        stack.push(0);
         while let Some(ni) = stack.pop() {
             let node = &self.nodes[ni as usize];
             if box_dist2(&node.bbox, p) >= r2 {
                 continue;
             }
             if node.count > 0 {
-                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
-                    let (q, _, _) = closest_on_triangle(p, &self.tris[t as usize]);
+                for s in node.start as usize..(node.start + node.count) as usize {
+                    let t = self.order[s];
+                    let (q, _, _) = closest_on_triangle(p, &self.tris[s]);
                     let dd = (q - p).norm_squared();
                     if dd < r2 {
                         f(t as usize, &q, dd);
@@ -504,15 +573,16 @@ impl TriangleBvh {
             return false;
         }
         let prism = SweptTriangle::new(tri, sweep);
-        let mut stack = vec![0u32];
+        let mut stack: Stack<u32> = Stack::new();
+        stack.push(0);
         while let Some(ni) = stack.pop() {
             let node = &self.nodes[ni as usize];
             if !prism.may_touch_box(&node.bbox) {
                 continue;
             }
             if node.count > 0 {
-                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
-                    if prism.touches_triangle(&self.tris[t as usize]) {
+                for tri in &self.tris[node.start as usize..(node.start + node.count) as usize] {
+                    if prism.touches_triangle(tri) {
                         return true;
                     }
                 }
@@ -628,7 +698,9 @@ pub fn closest_on_triangle(p: &P3, t: &[P3; 3]) -> (P3, [f64; 3], Feature) {
 struct SweptTriangle {
     pts: [P3; 6],
     npts: usize,
-    axes: Vec<V3>,
+    /// Candidate separating axes of the prism alone (`naxes` of them).
+    axes: [V3; 8],
+    naxes: usize,
     edges: [V3; 4],
     nedges: usize,
     bbox: Aabb,
@@ -651,22 +723,27 @@ impl SweptTriangle {
         let n = e[0].cross(&e[1]);
         let mut edges = [e[0], e[1], e[2], *sweep];
         let nedges = if swept { 4 } else { 3 };
-        let mut axes = vec![n];
+        let mut axes = [n; 8];
+        let mut naxes = 1;
+        let mut add = |a: V3| {
+            axes[naxes] = a;
+            naxes += 1;
+        };
         for k in 0..3 {
-            axes.push(n.cross(&e[k]));
+            add(n.cross(&e[k]));
             if swept {
-                axes.push(e[k].cross(sweep));
+                add(e[k].cross(sweep));
             }
         }
         if swept {
-            axes.push(n.cross(sweep));
+            add(n.cross(sweep));
         }
         let mut bbox = Aabb::empty();
         for p in &pts[..npts] {
             bbox.grow(p);
         }
         edges[3] = *sweep;
-        SweptTriangle { pts, npts, axes, edges, nedges, bbox }
+        SweptTriangle { pts, npts, axes, naxes, edges, nedges, bbox }
     }
 
     fn interval(&self, axis: &V3) -> (f64, f64) {
@@ -687,7 +764,7 @@ impl SweptTriangle {
         }
         let c = b.center().coords;
         let h = (b.max - b.min) * 0.5;
-        for axis in &self.axes {
+        for axis in &self.axes[..self.naxes] {
             if axis.norm_squared() < 1e-300 {
                 continue;
             }
@@ -725,7 +802,7 @@ impl SweptTriangle {
             let eps = 1e-12 * (lo.abs() + hi.abs() + tlo.abs() + thi.abs() + 1.0);
             hi < tlo - eps || thi < lo - eps
         };
-        if self.axes.iter().any(&separated) {
+        if self.axes[..self.naxes].iter().any(&separated) {
             return false;
         }
         if separated(&n) {
