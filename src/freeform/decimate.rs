@@ -601,7 +601,9 @@ fn measure(
             if let Some(sub) = &fresh_tree {
                 let (d, k) = (memo.vertex_distance[v], memo.vertex_nearest[v]);
                 if current.contains_key(&k) {
-                    return match nearest_key(sub, Some(&fresh), p, d) {
+                    // The bound a little above `d`: squaring it must not round below the
+                    // squared distance that gave `d`, or a new triangle just nearer is missed.
+                    return match nearest_key(sub, Some(&fresh), p, d * (1.0 + 1e-9)) {
                         Some((e, k_new)) if e < d => (e, k_new),
                         _ => (d, k),
                     };
