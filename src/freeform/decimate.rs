@@ -541,12 +541,11 @@ struct Measured {
 /// into the mesh being decimated), in their listed order.
 #[derive(Default)]
 struct MeasureMemo {
-    /// Per triangle of the previous candidate: its gap to the reference surface and whether it
-    /// is tilted.
+    /// Per triangle of the previous candidate (empty before the first): its gap to the
+    /// reference surface and whether it is tilted.
     triangles: std::collections::HashMap<[u32; 3], (f64, bool)>,
-    /// The previous candidate's triangles, and per reference vertex its distance to that
-    /// candidate's surface and the triangle where it was reached (empty before the first).
-    previous: std::collections::HashSet<[u32; 3]>,
+    /// Per reference vertex: its distance to the previous candidate's surface and the triangle
+    /// where it was reached.
     vertex_distance: Vec<f64>,
     vertex_nearest: Vec<[u32; 3]>,
 }
@@ -577,15 +576,15 @@ fn measure(
 ) -> Measured {
     let key = |t: usize| coarse.triangles[t].map(|v| coarse_ids[v as usize]);
     let keys: Vec<[u32; 3]> = (0..coarse.triangles.len()).map(key).collect();
-    let current: std::collections::HashMap<[u32; 3], usize> = keys.iter().enumerate().map(|(t, k)| (*k, t)).collect();
+    let current: std::collections::HashSet<[u32; 3]> = keys.iter().copied().collect();
     // The nearest point of `tree` within `bound` of `p`: its distance and the coarse triangle's
     // id (`subset` maps the tree's triangles to the coarse ones when it holds only some).
     let nearest_key = |tree: &TriangleBvh, subset: Option<&[usize]>, p: &Point3<f64>, bound: f64| {
         tree.nearest(p, bound).map(|n| (n.distance, keys[subset.map_or(n.triangle, |s| s[n.triangle])]))
     };
     // The triangles the previous candidate did not have, in a tree of their own.
-    let fresh: Vec<usize> = (0..keys.len()).filter(|&t| !memo.previous.contains(&keys[t])).collect();
-    let incremental = !memo.previous.is_empty() && memo.vertex_distance.len() == reference.vertices.len() && 2 * fresh.len() < keys.len();
+    let fresh: Vec<usize> = (0..keys.len()).filter(|&t| !memo.triangles.contains_key(&keys[t])).collect();
+    let incremental = !memo.triangles.is_empty() && memo.vertex_distance.len() == reference.vertices.len() && 2 * fresh.len() < keys.len();
     let fresh_tree = incremental.then(|| {
         let sub = Mesh::new(coarse.vertices.clone(), fresh.iter().map(|&t| coarse.triangles[t]).collect());
         TriangleBvh::new(&sub)
@@ -600,7 +599,7 @@ fn measure(
             }
             if let Some(sub) = &fresh_tree {
                 let (d, k) = (memo.vertex_distance[v], memo.vertex_nearest[v]);
-                if current.contains_key(&k) {
+                if current.contains(&k) {
                     // The bound a little above `d`: squaring it must not round below the
                     // squared distance that gave `d`, or a new triangle just nearer is missed.
                     return match nearest_key(sub, Some(&fresh), p, d * (1.0 + 1e-9)) {
@@ -651,7 +650,6 @@ fn measure(
     };
     memo.vertex_distance = to_coarse.iter().map(|x| x.0).collect();
     memo.vertex_nearest = to_coarse.into_iter().map(|x| x.1).collect();
-    memo.previous = current.into_keys().collect();
     measured
 }
 
