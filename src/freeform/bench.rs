@@ -200,7 +200,8 @@ mod tests {
 
 #[cfg(test)]
 mod profile {
-    /// Thickens the chosen shells of one mesh (env `PROFILE_MESH`, default mug) one by one with
+    /// Thickens the chosen shells of one mesh (env `PROFILE_MESH`, default mug; `PROFILE_FROM` and
+    /// `PROFILE_SHELLS` pick which: the first to run and how many) one by one with
     /// timings; run with `AUTOCONNECT_TRACE=1 cargo test --release --lib profile_thicken --
     /// --ignored --nocapture`.
     #[test]
@@ -217,7 +218,8 @@ mod profile {
         let chosen = choose(&g, &opts);
         let shells = finish(&g, &chosen);
         let limit: usize = std::env::var("PROFILE_SHELLS").ok().and_then(|v| v.parse().ok()).unwrap_or(usize::MAX);
-        for (i, s) in shells.iter().enumerate().take(limit) {
+        let first: usize = std::env::var("PROFILE_FROM").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+        for (i, s) in shells.iter().enumerate().skip(first).take(limit) {
             eprintln!("shell {i} {:?}", s.target);
             let t = Instant::now();
             let r = solidify_candidate(&mesh, s, &ShellSolidOptions::for_object(&mesh, 3.0, 0.2));

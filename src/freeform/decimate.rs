@@ -11,8 +11,9 @@
 //! (two-sided, sampled Hausdorff distance). Where the level-set mesh held zero-volume folded
 //! spikes that are removed before decimating, their tips are not compared (they hold no
 //! material), and a decimated triangle may lie on the repaired surface instead. Where the deviation exceeds the limit at a few
-//! places, the level-set vertices there are locked and the simplification rerun; where it does
-//! all over, the bound is tightened. A result that is not watertight, oriented and manifold, or
+//! places, the level-set vertex nearest to each is locked and the simplification rerun (then,
+//! where that is not enough, the level-set vertices in a ball around it, wider each round);
+//! where it does all over, the bound is tightened. A result that is not watertight, oriented and manifold, or
 //! that has folds or self-intersections, is retried likewise. The triangle limit comes second:
 //! a passing mesh over it is simplified again with a looser bound, and when nothing looser
 //! passes, the finer mesh is kept and reported (`within_triangle_limit` false); when nothing
@@ -95,9 +96,9 @@ const LOOSEN: f64 = 1.2;
 /// self-intersection ([`TriangleBvh::self_intersecting`]) where the repaired fine mesh has
 /// none nearby (those it inherits cannot be undone by locks), no triangle tilted more than
 /// 60 degrees from the fine surface (folds), and no keep-out violation where the fine mesh had
-/// none nearby (those are the caller's to cut). Around each place that deviates too far and each
-/// defect the fine vertices are locked and the simplification rerun, so the rest of the mesh
-/// stays decimated. The result has at most `opts.max_triangles` triangles when some passing
+/// none nearby (those are the caller's to cut). At each place that deviates too far the nearest fine
+/// vertex is locked first, then the fine vertices in a ball around it; around each defect, a ball
+/// of them; and the simplification is rerun, so the rest of the mesh stays decimated. The result has at most `opts.max_triangles` triangles when some passing
 /// decimation has; otherwise the passing one with the fewest, flagged.
 pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn(&Mesh) -> Vec<bool> + Sync)) -> Decimated {
     let fine_triangles = mesh.triangles.len();
@@ -242,6 +243,17 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         let lock_ball = |lock: &mut [bool], c: &Point3<f64>, r: f64| {
             tree.for_each_within(c, r, |u, _, _| mesh.triangles[u].iter().for_each(|&v| lock[v as usize] = true));
         };
+        // The fine vertex nearest to `p`: the corner nearest to it of the fine triangle nearest to it.
+        let lock_nearest_vertex = |lock: &mut [bool], p: &Point3<f64>| {
+            if let Some(n) = tree.nearest(p, f64::INFINITY) {
+                let corner = mesh.triangles[n.triangle].into_iter().min_by(|&a, &b| {
+                    (mesh.vertices[a as usize] - p).norm_squared().total_cmp(&(mesh.vertices[b as usize] - p).norm_squared())
+                });
+                if let Some(v) = corner {
+                    lock[v as usize] = true;
+                }
+            }
+        };
         if m.deviation > limit {
             let places = m.far_vertices.len() + far_triangles.len();
             if places as f64 > LOCAL_FRACTION * candidate.triangles.len() as f64 {
@@ -249,9 +261,25 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
                 far_rounds = 0;
                 continue;
             }
-            // Around where the chord lies farthest (its middle), a wider ball each round.
-            let grow = 0.5 * (1.0 + far_rounds as f64);
+            // First only the fine vertices nearest to where it is measured (a far triangle's
+            // centre and edge midpoints, a far fine vertex itself), so the chord is split there
+            // and the rest stays decimated; where that is not enough, a ball around the place,
+            // wider each round.
+            let round = far_rounds;
             far_rounds += 1;
+            if round == 0 {
+                for &t in &far_triangles {
+                    let [a, b, c] = candidate.corners(t);
+                    for s in [candidate.barycentre(t), nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a)] {
+                        lock_nearest_vertex(&mut lock, &s);
+                    }
+                }
+                for &v in &m.far_vertices {
+                    lock_nearest_vertex(&mut lock, &input.vertices[v]);
+                }
+                continue;
+            }
+            let grow = 0.5 * round as f64;
             for &t in &far_triangles {
                 let (c, r) = radius(t);
                 lock_ball(&mut lock, &c, grow * r);
@@ -325,7 +353,9 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             bound *= 0.7;
             continue;
         }
-        let grow = 1.0 + 0.5 * defect_rounds as f64;
+        // The defect's corners and a ball of half its size, wider each round (a full-size ball
+        // at first cost the mug's shells thousands of triangles for no fewer rounds).
+        let grow = 0.5 + 0.5 * defect_rounds as f64;
         defect_rounds += 1;
         for t in defects {
             let (c, r) = radius(t);
