@@ -84,14 +84,30 @@ pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, min_gap: f
 }
 
 /// Subtracts from `solid` every point closer than `clearance` to a boundary triangle that
-/// comes within `radius` of one of `points`: each such triangle grown by the clearance (the
-/// convex hull of its corners, each surrounded by an icosahedron that contains the ball of that
-/// radius) is an exact convex solid, so thin features of the object that the grid missed are
-/// cut out without a finer grid. Pieces of the solid left stranded inside the object are
-/// crumbs for the caller to drop.
-pub(crate) fn carve_hulls(solid: &Solid, bvh: &TargetDistance, points: &[Point3<f64>], clearance: f64, radius: f64) -> Result<Solid, ManifoldError> {
+/// comes within `radius` of one of `points` and that the solid comes closer to than `near`
+/// (or crosses): each such triangle grown by the clearance (the convex hull of its corners,
+/// each surrounded by an icosahedron that contains the ball of that radius) is an exact convex
+/// solid, so thin features of the object that the grid missed are cut out without a finer grid.
+/// Triangles the solid keeps `near` from are left alone: cutting there would only trade the
+/// level set's face for facets (the mug's shells: 5,600 hulls around 210 places, most of them
+/// under a face already at the clearance), and carving only removes material, so they stay at
+/// least `near` away. Pieces of the solid left stranded inside the object are crumbs for the
+/// caller to drop.
+pub(crate) fn carve_hulls(
+    solid: &Solid,
+    bvh: &TargetDistance,
+    points: &[Point3<f64>],
+    clearance: f64,
+    near: f64,
+    radius: f64,
+) -> Result<Solid, ManifoldError> {
     let tris = bvh.triangles_near(points, radius);
     if tris.is_empty() || clearance <= 0.0 {
+        return Ok(solid.clone());
+    }
+    let solid_tree = TriangleBvh::new(&solid.to_mesh());
+    let tris: Vec<[Point3<f64>; 3]> = tris.into_par_iter().filter(|t| comes_within(&solid_tree, t, near)).collect();
+    if tris.is_empty() {
         return Ok(solid.clone());
     }
     // Icosahedron vertices; its inradius is 0.7947 of its circumradius.
@@ -112,10 +128,39 @@ pub(crate) fn carve_hulls(solid: &Solid, bvh: &TargetDistance, points: &[Point3<
             Solid::hull_points(&pts).ok().filter(|h| !h.is_empty())
         })
         .collect();
+    if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+        eprintln!("[keepout] carving {} hulls of {} triangles", pieces.len(), pieces.iter().map(|p| p.num_tri()).sum::<usize>());
+    }
     let mut all = Vec::with_capacity(pieces.len() + 1);
     all.push(solid.clone());
     all.extend(pieces);
     Solid::difference_all(&all)
+}
+
+/// Smallest piece [`comes_within`] splits a triangle into (circumradius, mm): below it, the
+/// piece counts as within (the answer errs towards cutting).
+const SMALLEST_PIECE_MM: f64 = 1e-3;
+
+/// True when some point of the triangle `tri` lies closer than `d` to the closed surface of
+/// `tree`, or inside it. Branch and bound over halvings of the triangle: a piece whose centre
+/// is farther than `d` plus its circumradius is out (the distance is 1-Lipschitz), one whose
+/// centre is within `d` (or inside) decides, the rest is split in four.
+fn comes_within(tree: &TriangleBvh, tri: &[Point3<f64>; 3], d: f64) -> bool {
+    let mut stack = vec![*tri];
+    while let Some([a, b, c]) = stack.pop() {
+        let centre = Point3::from((a.coords + b.coords + c.coords) / 3.0);
+        let r = (a - centre).norm().max((b - centre).norm()).max((c - centre).norm());
+        match tree.signed_distance(&centre, d + r) {
+            None => continue,
+            Some(s) if s < d => return true,
+            Some(_) if r < SMALLEST_PIECE_MM => return true,
+            Some(_) => {
+                let (ab, bc, ca) = (nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a));
+                stack.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+            }
+        }
+    }
+    false
 }
 
 /// Moves every vertex closer than `0.9 * clearance` to the object (or inside it) out along the
@@ -137,4 +182,36 @@ pub(crate) fn push_clear(bvh: &TargetDistance, mesh: &mut Mesh, clearance: f64) 
         mesh.vertices[v] = p;
     }
     moves.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(x: f64, y: f64, z: f64) -> Point3<f64> {
+        Point3::new(x, y, z)
+    }
+
+    /// A 10 mm cube from the origin.
+    fn cube() -> TriangleBvh {
+        TriangleBvh::new(&crate::preview::primitives::cuboid(&p(0.0, 0.0, 0.0), &p(10.0, 10.0, 10.0)))
+    }
+
+    #[test]
+    fn a_triangle_comes_within_a_distance_where_any_point_of_it_does() {
+        let tree = cube();
+        // Parallel to the top face, 0.3 mm above it.
+        let above = [p(2.0, 2.0, 10.3), p(8.0, 2.0, 10.3), p(5.0, 8.0, 10.3)];
+        assert!(!comes_within(&tree, &above, 0.2));
+        assert!(comes_within(&tree, &above, 0.4));
+        // Inside the cube counts as within any distance.
+        let inside = [p(2.0, 2.0, 5.0), p(8.0, 2.0, 5.0), p(5.0, 8.0, 5.0)];
+        assert!(comes_within(&tree, &inside, 0.01));
+        // A big triangle whose corners and centre are far from the cube while one edge passes
+        // 0.1 mm beside its top edge along x at z = 10.1: only the edge's middle is near.
+        let edge = [p(-40.0, -0.1, 10.1), p(50.0, -0.1, 10.1), p(5.0, -60.0, 80.0)];
+        assert!(tree.signed_distance(&edge.iter().fold(p(0.0, 0.0, 0.0), |s, q| s + q.coords / 3.0), 1.0).is_none());
+        assert!(comes_within(&tree, &edge, 0.15));
+        assert!(!comes_within(&tree, &edge, 0.12));
+    }
 }

@@ -744,7 +744,9 @@ fn solidify_on(
             // farther each round; the clearance is widened by a tenth of the resolution so the
             // new cut faces do not land right on the bound.
             let radius = (1.5 + round as f64) * opts.resolution_mm + opts.clearance_mm;
-            solid = keepout::carve_hulls(&solid, bvh, &bad, opts.clearance_mm + 0.1 * opts.resolution_mm, radius)?;
+            // Only the object's triangles the solid comes within three quarters of the
+            // clearance of are cut around (more than `min_gap`, so none it leaves is a violation).
+            solid = keepout::carve_hulls(&solid, bvh, &bad, opts.clearance_mm + 0.1 * opts.resolution_mm, 0.75 * opts.clearance_mm, radius)?;
             stats.carve_rounds = round + 1;
             if trace {
                 lap(&format!("carved round {round} ({} tris)", solid.num_tri()));
