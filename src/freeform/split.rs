@@ -116,8 +116,39 @@ fn removal_direction(ob: &TriangleBvh, object: &Mesh, part: &Mesh, axis: &Vector
     })
 }
 
-/// Sites for `count` joints: for evenly spread in-plane directions, the solid's outermost
-/// vertex near the plane in that direction.
+/// How far along the ray from `origin` in the unit direction `dir` it last crosses a triangle
+/// of `mesh` (Moller-Trumbore per triangle), if it crosses any.
+fn last_crossing(mesh: &Mesh, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+    let mut last: Option<f64> = None;
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(t);
+        let (e1, e2) = (b - a, c - a);
+        let p = dir.cross(&e2);
+        let det = e1.dot(&p);
+        if det.abs() < 1e-12 * e1.norm() * e2.norm() {
+            continue;
+        }
+        let s = origin - a;
+        let u = s.dot(&p) / det;
+        let q = s.cross(&e1);
+        let v = dir.dot(&q) / det;
+        if u < 0.0 || v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        let d = e2.dot(&q) / det;
+        if d > 0.0 && last.is_none_or(|l| d > l) {
+            last = Some(d);
+        }
+    }
+    last
+}
+
+/// Sites for `count` joints: for evenly spread in-plane directions, where the ray from `point`
+/// in that direction last leaves the solid (its outer face in the plane), or, where the ray
+/// misses it, the solid's outermost vertex near the plane within a narrow sector around it.
+/// The ray does not depend on where the mesh has vertices: a decimated wall has few near the
+/// plane, and the outermost one left can be on its inner face (a meat can's shell put two of
+/// three sites 3 mm inside its wall that way).
 fn snap_sites(solid: &Mesh, point: &Point3<f64>, n: &Vector3<f64>, count: usize, band: f64) -> Vec<SnapSite> {
     let (u, v) = crate::geom::perpendicular_pair(n);
     let near: Vec<Point3<f64>> = solid.vertices.iter().filter(|p| n.dot(&(*p - point)).abs() < band).copied().collect();
@@ -125,6 +156,10 @@ fn snap_sites(solid: &Mesh, point: &Point3<f64>, n: &Vector3<f64>, count: usize,
     for k in 0..count {
         let phi = k as f64 * std::f64::consts::TAU / count as f64;
         let dir = u * phi.cos() + v * phi.sin();
+        if let Some(radial) = last_crossing(solid, point, &dir) {
+            sites.push(SnapSite { point: point + dir * radial, radial: dir, inset: 0.0 });
+            continue;
+        }
         // Outermost vertex within a narrow angular sector around dir.
         let best = near
             .iter()
@@ -439,4 +474,30 @@ fn wall_thickness(ob: &TriangleBvh, part: &Mesh) -> f64 {
     let max = d[(d.len() as f64 * 0.95) as usize];
     let min = d[(d.len() as f64 * 0.05) as usize];
     (max - min).max(0.5)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Input that broke it: a decimated shell has few vertices near the cut plane, and the
+    /// outermost one in a direction could be on the inner face of the wall. Here a hollow box
+    /// (walls 3 mm thick) with vertices only at its corners, far from the plane.
+    #[test]
+    fn snap_sites_sit_on_the_outer_face_whatever_the_vertices() {
+        let outer = crate::preview::primitives::cuboid(&Point3::new(0.0, 0.0, 0.0), &Point3::new(20.0, 20.0, 20.0));
+        let mut inner = crate::preview::primitives::cuboid(&Point3::new(3.0, 3.0, 3.0), &Point3::new(17.0, 17.0, 17.0));
+        inner.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+        let mut hollow = outer;
+        hollow.append(&inner);
+        let centre = Point3::new(10.0, 10.0, 10.0);
+        let sites = snap_sites(&hollow, &centre, &Vector3::z(), 3, 1.0);
+        assert_eq!(sites.len(), 3);
+        for s in &sites {
+            let q = s.point;
+            assert!((q.z - 10.0).abs() < 1e-9, "{q:?} is off the plane");
+            let out = (q.x - 10.0).abs().max((q.y - 10.0).abs());
+            assert!((out - 10.0).abs() < 1e-9, "{q:?} is not on the outer face");
+        }
+    }
 }
