@@ -143,14 +143,18 @@ const SMALLEST_PIECE_MM: f64 = 1e-3;
 
 /// True when some point of the triangle `tri` lies closer than `d` to the closed surface of
 /// `tree`, or inside it. Branch and bound over halvings of the triangle: a piece whose centre
-/// is farther than `d` plus its circumradius is out (the distance is 1-Lipschitz), one whose
-/// centre is within `d` (or inside) decides, the rest is split in four.
+/// is farther than `d` plus its circumradius from the surface is wholly out, or wholly inside
+/// (which decides), as the distance is 1-Lipschitz; one whose centre is within `d` (or inside)
+/// decides; the rest is split in four.
 fn comes_within(tree: &TriangleBvh, tri: &[Point3<f64>; 3], d: f64) -> bool {
     let mut stack = vec![*tri];
     while let Some([a, b, c]) = stack.pop() {
         let centre = Point3::from((a.coords + b.coords + c.coords) / 3.0);
         let r = (a - centre).norm().max((b - centre).norm()).max((c - centre).norm());
         match tree.signed_distance(&centre, d + r) {
+            // Farther than that from the surface: all of the piece is out, or all of it inside
+            // (a thin fin of the object the solid swallowed whole).
+            None if tree.contains(&centre) => return true,
             None => continue,
             Some(s) if s < d => return true,
             Some(_) if r < SMALLEST_PIECE_MM => return true,
@@ -207,6 +211,9 @@ mod tests {
         // Inside the cube counts as within any distance.
         let inside = [p(2.0, 2.0, 5.0), p(8.0, 2.0, 5.0), p(5.0, 8.0, 5.0)];
         assert!(comes_within(&tree, &inside, 0.01));
+        // A small one deep inside (a fin the solid swallowed), far from every face.
+        let deep = [p(4.9, 5.0, 5.0), p(5.1, 5.0, 5.0), p(5.0, 5.1, 5.0)];
+        assert!(comes_within(&tree, &deep, 0.15));
         // A big triangle whose corners and centre are far from the cube while one edge passes
         // 0.1 mm beside its top edge along x at z = 10.1: only the edge's middle is near.
         let edge = [p(-40.0, -0.1, 10.1), p(50.0, -0.1, 10.1), p(5.0, -60.0, 80.0)];
