@@ -116,33 +116,6 @@ fn removal_direction(ob: &TriangleBvh, object: &Mesh, part: &Mesh, axis: &Vector
     })
 }
 
-/// How far along the ray from `origin` in the unit direction `dir` it last crosses a triangle
-/// of `mesh` (Moller-Trumbore per triangle), if it crosses any.
-fn last_crossing(mesh: &Mesh, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<f64> {
-    let mut last: Option<f64> = None;
-    for t in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.corners(t);
-        let (e1, e2) = (b - a, c - a);
-        let p = dir.cross(&e2);
-        let det = e1.dot(&p);
-        if det.abs() < 1e-12 * e1.norm() * e2.norm() {
-            continue;
-        }
-        let s = origin - a;
-        let u = s.dot(&p) / det;
-        let q = s.cross(&e1);
-        let v = dir.dot(&q) / det;
-        if u < 0.0 || v < 0.0 || u + v > 1.0 {
-            continue;
-        }
-        let d = e2.dot(&q) / det;
-        if d > 0.0 && last.is_none_or(|l| d > l) {
-            last = Some(d);
-        }
-    }
-    last
-}
-
 /// Sites for `count` joints: for evenly spread in-plane directions, where the ray from `point`
 /// in that direction last leaves the solid (its outer face in the plane), or, where the ray
 /// misses it, the solid's outermost vertex near the plane within a narrow sector around it.
@@ -151,12 +124,13 @@ fn last_crossing(mesh: &Mesh, origin: &Point3<f64>, dir: &Vector3<f64>) -> Optio
 /// three sites 3 mm inside its wall that way).
 fn snap_sites(solid: &Mesh, point: &Point3<f64>, n: &Vector3<f64>, count: usize, band: f64) -> Vec<SnapSite> {
     let (u, v) = crate::geom::perpendicular_pair(n);
+    let tree = TriangleBvh::new(solid);
     let near: Vec<Point3<f64>> = solid.vertices.iter().filter(|p| n.dot(&(*p - point)).abs() < band).copied().collect();
     let mut sites = Vec::new();
     for k in 0..count {
         let phi = k as f64 * std::f64::consts::TAU / count as f64;
         let dir = u * phi.cos() + v * phi.sin();
-        if let Some(radial) = last_crossing(solid, point, &dir) {
+        if let Some(radial) = tree.last_ray_hit(point, &dir) {
             sites.push(SnapSite { point: point + dir * radial, radial: dir, inset: 0.0 });
             continue;
         }

@@ -395,6 +395,16 @@ impl TriangleBvh {
         w
     }
 
+    /// How far along the ray `p + s dir` (`s > 0`) it last crosses a triangle, if it crosses any.
+    pub fn last_ray_hit(&self, p: &P3, dir: &V3) -> Option<f64> {
+        let mut last: Option<f64> = None;
+        self.for_each_ray_hit(p, dir, 0.0, f64::INFINITY, |_, s| {
+            last = Some(last.map_or(s, |l| l.max(s)));
+            true
+        });
+        last
+    }
+
     /// True when the segment from `a` to `b`, less `end_gap` at each end, crosses a triangle.
     pub fn segment_hits(&self, a: &P3, b: &P3, end_gap: f64) -> bool {
         let d = b - a;
