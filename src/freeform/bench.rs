@@ -99,7 +99,7 @@ pub fn bench_rows(reps: usize, row: &mut dyn FnMut(&str, &str, f64, &str)) -> Re
             // As the pipeline does: the targets prepared once, then every shell on them.
             let prepared = PreparedTarget::for_shells(&mesh, &shells, &solid_opts)?;
             for (i, s) in shells.iter().enumerate() {
-                if let Err(e) = solidify_candidate_with(&prepared, s, &solid_opts, &|_| {}) {
+                if let Err(e) = solidify_candidate_with(&prepared, s, &solid_opts, &|_| {}, None) {
                     if rep == 0 {
                         failed.push(format!("#{i} {:?}: {e}", s.target));
                     }

@@ -7,8 +7,8 @@
 //! reason.
 
 use super::split::{split_solid, ShellPart, SplitOptions, SplitPlane};
-use super::thicken::{solidify_candidate_with, PreparedTarget, ShellSolidOptions, SolidError, SolidStats, ThickenStep};
-use super::verify::{verify_solid, VerifyError};
+use super::thicken::{solidify_candidate_with, FineCheck, PreparedTarget, ShellSolidOptions, SolidError, SolidStats, ThickenStep};
+use super::verify::{blocked_by, verify_solid, VerifyError};
 use super::ShellCandidate;
 use crate::mesh::Mesh;
 use nalgebra::Vector3;
@@ -86,7 +86,20 @@ pub fn build_candidate(
     shell: &ShellCandidate,
     progress: &(dyn Fn(u64, &str) + Sync),
 ) -> Result<CandidateSolid, CandidateError> {
-    let solid = solidify_candidate_with(&spec.prepared, shell, &spec.solid, &|s| progress(s.index(), s.label()))
+    // A solid that already blocks a free direction with faces no later step touches is dropped
+    // before its decimation and cuts (the final check below decides for every other one).
+    let predict_stuck = |untouched: &Mesh| {
+        blocked_by(spec.object, untouched, spec.free_directions).map(|why| {
+            format!(
+                "{why} (seen on the level-set solid, before decimation, on faces more than {:.2} mm from the object, which no later step moves)",
+                spec.solid.untouched_beyond_mm()
+            )
+        })
+    };
+    // (A shell split because nothing is free has its parts checked along their removal
+    // directions, known only after the split.)
+    let check: Option<&FineCheck<'_>> = if spec.nothing_free { None } else { Some(&predict_stuck) };
+    let solid = solidify_candidate_with(&spec.prepared, shell, &spec.solid, &|s| progress(s.index(), s.label()), check)
         .map_err(CandidateError::Thicken)?;
     let nothing_free = spec.nothing_free;
     progress(ThickenStep::COUNT, if nothing_free { "splitting" } else { "verifying" });

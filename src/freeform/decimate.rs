@@ -177,7 +177,9 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
     // What the measurements so far found, reused where a rerun leaves the mesh as it was.
     let mut memo = MeasureMemo::default();
     for _ in 0..MAX_RUNS {
+        let run_start = std::time::Instant::now();
         let out = simplify_tiled(mesh, &indices, &positions, &lock, bound);
+        let simplify_ms = run_start.elapsed().as_secs_f64() * 1e3;
         if out.len() / 3 >= mesh.triangles.len() {
             break;
         }
@@ -227,11 +229,12 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         let far_triangles: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| m.far_triangles[t]).collect();
         if trace {
             eprintln!(
-                "[decimate] bound {bound:.4} mm: {} tris, measured deviation {:.4} mm ({} level-set vertices, {} triangles beyond {limit} mm)",
+                "[decimate] bound {bound:.4} mm: {} tris, measured deviation {:.4} mm ({} level-set vertices, {} triangles beyond {limit} mm); simplified in {simplify_ms:.0} ms, checked and measured in {:.0} ms",
                 candidate.triangles.len(),
                 m.deviation,
                 m.far_vertices.len(),
-                far_triangles.len()
+                far_triangles.len(),
+                run_start.elapsed().as_secs_f64() * 1e3 - simplify_ms
             );
         }
         let radius = |t: usize| {
@@ -293,6 +296,7 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             continue;
         }
         // Defects the deviation cannot see: folds and crossings lie on the surface.
+        let defects_start = std::time::Instant::now();
         let crossing = coarse_tree.self_intersecting();
         let close = keep_out(&candidate);
         // Where the fine mesh is too close as well, the caller cuts the object's neighbourhood
@@ -323,12 +327,13 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         if trace {
             let count = |f: &[bool]| f.iter().filter(|&&x| x).count();
             eprintln!(
-                "[decimate] defect round {defect_rounds}: {} self-intersecting ({} where the fine mesh is too), {} tilted, {} too close to the object ({} where the fine mesh is too)",
+                "[decimate] defect round {defect_rounds}: {} self-intersecting ({} where the fine mesh is too), {} tilted, {} too close to the object ({} where the fine mesh is too); found in {:.0} ms",
                 count(&new_crossing),
                 count(&crossing) - count(&new_crossing),
                 count(&m.tilted),
                 count(&new_close),
-                count(&close) - count(&new_close)
+                count(&close) - count(&new_close),
+                defects_start.elapsed().as_secs_f64() * 1e3
             );
         }
         if defects.is_empty() {

@@ -123,20 +123,21 @@ impl<'a> TargetDistance<'a> {
         out
     }
 
-    /// The corners of every boundary triangle (see [`Self::signed`]) that comes within `radius`
-    /// of one of `points`, each once.
-    pub(crate) fn triangles_near(&self, points: &[Point3<f64>], radius: f64) -> Vec<[Point3<f64>; 3]> {
+    /// Every boundary triangle (see [`Self::signed`]) that comes within `radius` of one of
+    /// `points`, each once, with its index into the target (`None` for the rest of a swept
+    /// region's boundary).
+    pub(crate) fn triangles_near(&self, points: &[Point3<f64>], radius: f64) -> Vec<(Option<usize>, [Point3<f64>; 3])> {
         let mut out = Vec::new();
-        let mut trees = vec![&self.bvh];
+        let mut trees = vec![(true, &self.bvh)];
         if let Some(s) = &self.swept {
-            trees.push(&s.rest);
+            trees.push((false, &s.rest));
         }
-        for tree in trees {
+        for (is_target, tree) in trees {
             let mut hit = vec![false; tree.len()];
             for p in points {
                 tree.for_each_within(p, radius, |t, _, _| hit[t] = true);
             }
-            out.extend((0..tree.len()).filter(|&t| hit[t]).map(|t| *tree.triangle(t)));
+            out.extend((0..tree.len()).filter(|&t| hit[t]).map(|t| (is_target.then_some(t), *tree.triangle(t))));
         }
         out
     }

@@ -17,10 +17,10 @@ use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
 
-/// Points of `solid` where it crosses the object or where a vertex or a face centre comes
-/// closer than `min_gap` to it (inside counts as closer), and object vertices closer than
-/// `min_gap` to the solid's surface.
-pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Vec<Point3<f64>> {
+/// Points of `solid` (with its tree `solid_tree`) where it crosses the object or where a vertex
+/// or a face centre comes closer than `min_gap` to it (inside counts as closer), and object
+/// vertices closer than `min_gap` to the solid's surface.
+pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, solid_tree: &TriangleBvh, min_gap: f64) -> Vec<Point3<f64>> {
     let sd: Vec<f64> = solid.vertices.par_iter().map(|p| bvh.signed(p, f64::INFINITY).unwrap_or(f64::INFINITY)).collect();
     let unsigned: Vec<f64> = sd.iter().map(|d| d.abs()).collect();
     let mut out: Vec<Point3<f64>> =
@@ -43,9 +43,8 @@ pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Ve
         .collect();
     out.extend(tris.iter().copied());
     // Boundary vertices (scan spikes) that a solid face passes too close to.
-    let tree = TriangleBvh::new(solid);
     let spikes: Vec<Point3<f64>> =
-        bvh.boundary_vertices().into_par_iter().filter(|q| tree.nearest(q, min_gap).is_some()).collect();
+        bvh.boundary_vertices().into_par_iter().filter(|q| solid_tree.nearest(q, min_gap).is_some()).collect();
     if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
         let nv = out.len() - tris.len();
         eprintln!("[keepout] violations: {nv} vertices, {} triangles, {} object vertices", tris.len(), spikes.len());
@@ -88,83 +87,115 @@ pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, min_gap: f
 /// (or crosses): each such triangle grown by the clearance (the convex hull of its corners,
 /// each surrounded by an icosahedron that contains the ball of that radius) is an exact convex
 /// solid, so thin features of the object that the grid missed are cut out without a finer grid.
-/// Triangles the solid keeps `near` from are left alone: cutting there would only trade the
-/// level set's face for facets (the mug's shells: 5,600 hulls around 210 places, most of them
-/// under a face already at the clearance), and carving only removes material, so they stay at
-/// least `near` away. Pieces of the solid left stranded inside the object are crumbs for the
-/// caller to drop.
+/// Target triangles that are pieces of one source triangle (`source[t]`, the refinement's
+/// parents) are cut as one hull: they lie in one plane, so the hull of their corners lies in
+/// the source triangle and grown by the clearance stays within the clearance of the object,
+/// as each piece's does, with one hull where the refinement made tens (the mug's worst shell:
+/// 4,033 pieces, 807 hulls). Triangles the solid keeps `near` from are left alone: cutting there
+/// would only trade the level set's face for facets (the mug's shells: 5,600 hulls around 210
+/// places, most of them under a face already at the clearance), and carving only removes
+/// material, so they stay at least `near` away. Pieces of the solid left stranded inside the
+/// object are crumbs for the caller to drop. `solid_tree` is the tree of `solid`'s triangles.
 pub(crate) fn carve_hulls(
     solid: &Solid,
+    solid_tree: &TriangleBvh,
     bvh: &TargetDistance,
+    source: &[u32],
     points: &[Point3<f64>],
-    clearance: f64,
-    near: f64,
-    radius: f64,
+    cut: Cut,
 ) -> Result<Solid, ManifoldError> {
+    let Cut { clearance, near, radius } = cut;
+    let t0 = std::time::Instant::now();
     let tris = bvh.triangles_near(points, radius);
     if tris.is_empty() || clearance <= 0.0 {
         return Ok(solid.clone());
     }
-    let solid_tree = TriangleBvh::new(&solid.to_mesh());
-    let tris: Vec<[Point3<f64>; 3]> = tris.into_par_iter().filter(|t| comes_within(&solid_tree, t, near)).collect();
+    let tris: Vec<(Option<usize>, [Point3<f64>; 3])> = tris.into_par_iter().filter(|(_, t)| comes_within(solid_tree, t, near)).collect();
     if tris.is_empty() {
         return Ok(solid.clone());
     }
+    let chosen_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let pieces = grown_hulls(&tris, source, clearance);
+    let (count, hull_tris) = (pieces.len(), pieces.iter().map(|p| p.num_tri()).sum::<usize>());
+    let hulls_ms = t0.elapsed().as_secs_f64() * 1e3 - chosen_ms;
+    let mut all = Vec::with_capacity(pieces.len() + 1);
+    all.push(solid.clone());
+    all.extend(pieces);
+    let carved = Solid::difference_all(&all);
+    if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+        eprintln!(
+            "[keepout] carved {count} hulls of {hull_tris} triangles (from {} boundary triangles): chosen in {chosen_ms:.0} ms, built in {hulls_ms:.0} ms, subtracted in {:.0} ms",
+            tris.len(),
+            t0.elapsed().as_secs_f64() * 1e3 - chosen_ms - hulls_ms
+        );
+    }
+    carved
+}
+
+/// The triangles `tris` (with their target index, see [`TargetDistance::triangles_near`])
+/// grown by `clearance`: one convex hull per source triangle (`source[t]`) for the target's
+/// pieces of it, one per other triangle; each corner is surrounded by an icosahedron that
+/// contains the ball of that radius.
+fn grown_hulls(tris: &[(Option<usize>, [Point3<f64>; 3])], source: &[u32], clearance: f64) -> Vec<Solid> {
+    let mut groups: Vec<Vec<Point3<f64>>> = Vec::new();
+    let mut group_of: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for (t, corners) in tris {
+        let source_triangle = t.and_then(|t| source.get(t).copied());
+        match source_triangle.and_then(|s| group_of.get(&s)) {
+            Some(&g) => groups[g].extend_from_slice(corners),
+            None => {
+                if let Some(s) = source_triangle {
+                    group_of.insert(s, groups.len());
+                }
+                groups.push(corners.to_vec());
+            }
+        }
+    }
+    for g in &mut groups {
+        g.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z)));
+        g.dedup();
+    }
     // Icosahedron vertices; its inradius is 0.7947 of its circumradius.
-    let g = (1.0 + 5f64.sqrt()) / 2.0;
+    let gr = (1.0 + 5f64.sqrt()) / 2.0;
     let mut ico: Vec<Vector3<f64>> = Vec::with_capacity(12);
     for a in [-1.0, 1.0] {
-        for b in [-g, g] {
+        for b in [-gr, gr] {
             ico.push(Vector3::new(0.0, a, b));
             ico.push(Vector3::new(a, b, 0.0));
             ico.push(Vector3::new(b, 0.0, a));
         }
     }
     let scale = clearance / 0.7947 / ico[0].norm();
-    let pieces: Vec<Solid> = tris
+    groups
         .par_iter()
-        .filter_map(|tri| {
-            let pts: Vec<Point3<f64>> = tri.iter().flat_map(|c| ico.iter().map(move |v| c + v * scale)).collect();
+        .filter_map(|corners| {
+            let pts: Vec<Point3<f64>> = corners.iter().flat_map(|c| ico.iter().map(move |v| c + v * scale)).collect();
             Solid::hull_points(&pts).ok().filter(|h| !h.is_empty())
         })
-        .collect();
-    if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
-        eprintln!("[keepout] carving {} hulls of {} triangles", pieces.len(), pieces.iter().map(|p| p.num_tri()).sum::<usize>());
-    }
-    let mut all = Vec::with_capacity(pieces.len() + 1);
-    all.push(solid.clone());
-    all.extend(pieces);
-    Solid::difference_all(&all)
+        .collect()
 }
 
-/// Smallest piece [`comes_within`] splits a triangle into (circumradius, mm): below it, the
-/// piece counts as within (the answer errs towards cutting).
-const SMALLEST_PIECE_MM: f64 = 1e-3;
+/// How [`carve_hulls`] cuts (mm): the clearance each boundary triangle is grown by, the
+/// distance within which the solid must come of a triangle for it to be cut round, and how far
+/// from a violation the triangles are taken.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cut {
+    /// Radius the triangles are grown by.
+    pub clearance: f64,
+    /// Only triangles the solid comes closer than this to are cut round.
+    pub near: f64,
+    /// Only triangles this close to a violation are considered.
+    pub radius: f64,
+}
 
 /// True when some point of the triangle `tri` lies closer than `d` to the closed surface of
-/// `tree`, or inside it. Branch and bound over halvings of the triangle: a piece whose centre
-/// is farther than `d` plus its circumradius from the surface is wholly out, or wholly inside
-/// (which decides), as the distance is 1-Lipschitz; one whose centre is within `d` (or inside)
-/// decides; the rest is split in four.
+/// `tree`, or inside it: exactly, by the triangle-to-triangle distance to the surface's
+/// triangles nearby ([`TriangleBvh::triangle_within`]); a triangle that stays farther than `d`
+/// from the surface is wholly inside or wholly out, which its centre decides. (A branch and
+/// bound over halvings of the triangle did the same with distance queries; on the long wall
+/// triangles of an extrusion target it took 14 s of a mug shell's 15 s cut.)
 fn comes_within(tree: &TriangleBvh, tri: &[Point3<f64>; 3], d: f64) -> bool {
-    let mut stack = vec![*tri];
-    while let Some([a, b, c]) = stack.pop() {
-        let centre = Point3::from((a.coords + b.coords + c.coords) / 3.0);
-        let r = (a - centre).norm().max((b - centre).norm()).max((c - centre).norm());
-        match tree.signed_distance(&centre, d + r) {
-            // Farther than that from the surface: all of the piece is out, or all of it inside
-            // (a thin fin of the object the solid swallowed whole).
-            None if tree.contains(&centre) => return true,
-            None => continue,
-            Some(s) if s < d => return true,
-            Some(_) if r < SMALLEST_PIECE_MM => return true,
-            Some(_) => {
-                let (ab, bc, ca) = (nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a));
-                stack.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
-            }
-        }
-    }
-    false
+    tree.triangle_within(tri, d) || tree.contains(&Point3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0))
 }
 
 /// Moves every vertex closer than `0.9 * clearance` to the object (or inside it) out along the
@@ -220,5 +251,46 @@ mod tests {
         assert!(tree.signed_distance(&edge.iter().fold(p(0.0, 0.0, 0.0), |s, q| s + q.coords / 3.0), 1.0).is_none());
         assert!(comes_within(&tree, &edge, 0.15));
         assert!(!comes_within(&tree, &edge, 0.12));
+    }
+
+    #[test]
+    fn pieces_of_one_source_triangle_are_cut_as_one_hull_removing_the_same() {
+        // The cube's top and a side refined into many pieces; a slab crossing the whole top.
+        let object = crate::preview::primitives::cuboid(&p(0.0, 0.0, 0.0), &p(10.0, 10.0, 10.0));
+        let all: Vec<usize> = (0..object.triangles.len()).collect();
+        let refined = crate::freeform::refine::refine_near_boundaries(&object, &[&all[..6]], 1.0, 100.0, 1_000_000);
+        assert!(refined.mesh.triangles.len() > 100, "{} pieces", refined.mesh.triangles.len());
+        let slab = Solid::from_mesh(&crate::preview::primitives::cuboid(&p(-1.0, -1.0, 9.9), &p(11.0, 11.0, 12.0))).unwrap();
+        let dist = TargetDistance::closed(&refined.mesh);
+        let solid_tree = TriangleBvh::new(&slab.to_mesh());
+        let tris: Vec<(Option<usize>, [Point3<f64>; 3])> = dist
+            .triangles_near(&[p(5.0, 5.0, 10.0)], 20.0)
+            .into_iter()
+            .filter(|(_, t)| comes_within(&solid_tree, t, 0.15))
+            .collect();
+        let each: Vec<u32> = (0..refined.mesh.triangles.len() as u32).collect();
+        let one_each = grown_hulls(&tris, &each, 0.3);
+        let grouped = grown_hulls(&tris, &refined.parent, 0.3);
+        assert_eq!(one_each.len(), tris.len());
+        assert!(grouped.len() * 5 < one_each.len(), "{} hulls for {} pieces", grouped.len(), one_each.len());
+        let carve = |hulls: Vec<Solid>| {
+            let mut all = vec![slab.clone()];
+            all.extend(hulls);
+            Solid::difference_all(&all).unwrap()
+        };
+        let (a, b) = (carve(one_each), carve(grouped));
+        // Every piece of a source triangle is cut round (the slab covers the top), so the
+        // hull of the pieces is the source triangle's and the union of theirs: the same cut.
+        assert!((a.volume() - b.volume()).abs() < 1e-6 * a.volume(), "{} vs {}", a.volume(), b.volume());
+        // The object's part of the slab and the 0.3 mm over its top (10 x 10 x 0.4 mm), more
+        // round its top edges: about 47 mm^3.
+        let removed = slab.volume() - a.volume();
+        assert!((40.0..55.0).contains(&removed), "{removed} mm^3 cut");
+        // And what is left keeps the clearance from the object.
+        let cube = TriangleBvh::new(&object);
+        for q in &b.to_mesh().vertices {
+            let d = cube.signed_distance(q, 0.3 - 1e-3);
+            assert!(d.is_none(), "vertex {q:?} at {d:?} from the object");
+        }
     }
 }

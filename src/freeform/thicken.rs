@@ -62,6 +62,17 @@ impl ShellSolidOptions {
         let resolution_mm = ((resolution_mm * 64.0).floor() / 64.0).max(resolution_mm.min(1.0 / 64.0));
         ShellSolidOptions { thickness_mm, clearance_mm, resolution_mm, ..Default::default() }
     }
+
+    /// How far from the object (the boundary the cuts are taken round) a face of the level-set
+    /// solid must lie for no later step to move or remove it, mm: the exact cuts reach the
+    /// clearance plus a tenth of the resolution, out to the corners of the icosahedra round it
+    /// (1/0.7947 of that, see `keepout::carve_hulls`), the push onto the clearance moves only
+    /// vertices within it, decimation moves the surface by at most its deviation; a tenth of
+    /// the resolution more as a margin.
+    pub fn untouched_beyond_mm(&self) -> f64 {
+        let deviation = self.decimate.as_ref().map_or(0.0, |d| d.max_deviation_mm);
+        (self.clearance_mm + 0.1 * self.resolution_mm) / 0.7947 + deviation + 0.1 * self.resolution_mm
+    }
 }
 
 impl Default for ShellSolidOptions {
@@ -115,6 +126,9 @@ pub enum SolidError {
     /// A manifold operation failed.
     #[error(transparent)]
     Geometry(#[from] ManifoldError),
+    /// A check on the level-set solid (see [`FineCheck`]) found a failure no later step mends.
+    #[error("{0}")]
+    Rejected(String),
     /// A split plane is unusable.
     #[error("split plane is invalid: {0}")]
     BadPlane(String),
@@ -434,7 +448,7 @@ pub fn solidify(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptio
 pub fn solidify_measured(object: &Mesh, shell_triangles: &[usize], opts: &ShellSolidOptions) -> Result<ShellSolid, SolidError> {
     check_inputs(object, shell_triangles, opts)?;
     let prepared = PreparedTarget::new(object, None, &[shell_triangles], opts);
-    solidify_on(&prepared, shell_triangles, opts, &|_| {})
+    solidify_on(&prepared, shell_triangles, opts, &|_| {}, None)
 }
 
 /// [`solidify`] for a shell on the extrusion target `target` of `object` along `direction`
@@ -450,7 +464,7 @@ pub fn solidify_on_extrusion(
     let d = sweep_direction(object, direction)?;
     check_inputs(target, shell_triangles, opts)?;
     let prepared = PreparedTarget::new(target, Some((object, d)), &[shell_triangles], opts);
-    solidify_on(&prepared, shell_triangles, opts, &|_| {}).map(|s| s.mesh)
+    solidify_on(&prepared, shell_triangles, opts, &|_| {}, None).map(|s| s.mesh)
 }
 
 fn sweep_direction(object: &Mesh, direction: &Vector3<f64>) -> Result<Vector3<f64>, SolidError> {
@@ -468,23 +482,47 @@ fn sweep_direction(object: &Mesh, direction: &Vector3<f64>) -> Result<Vector3<f6
 /// target's exact inside test when the shell lies on it.
 pub fn solidify_candidate(object: &Mesh, shell: &super::ShellCandidate, opts: &ShellSolidOptions) -> Result<Mesh, SolidError> {
     let prepared = PreparedTarget::for_shells(object, std::slice::from_ref(shell), opts)?;
-    solidify_candidate_with(&prepared, shell, opts, &|_| {}).map(|s| s.mesh)
+    solidify_candidate_with(&prepared, shell, opts, &|_| {}, None).map(|s| s.mesh)
 }
 
 /// [`solidify_candidate`] on targets prepared once for all shells of an object
 /// ([`PreparedTarget::for_shells`]), with its measurements, calling `on_step` as each step
-/// starts (for a progress bar).
+/// starts (for a progress bar) and `check_fine`, when given, on the level-set solid (see
+/// [`FineCheck`]).
 pub fn solidify_candidate_with(
     prepared: &[PreparedTarget<'_>],
     shell: &super::ShellCandidate,
     opts: &ShellSolidOptions,
     on_step: &(dyn Fn(ThickenStep) + Sync),
+    check_fine: Option<&FineCheck<'_>>,
 ) -> Result<ShellSolid, SolidError> {
     check_inputs(&shell.target_mesh, &shell.triangles, opts)?;
     let target = prepared.iter().find(|p| p.serves(shell)).ok_or_else(|| {
         SolidError::BadObject("no prepared target matches the shell's target mesh (prepare the targets from the same shells)".into())
     })?;
-    solidify_on(target, &shell.triangles, opts, on_step)
+    solidify_on(target, &shell.triangles, opts, on_step, check_fine)
+}
+
+/// A check of the level-set solid (crumbs dropped, before it is decimated and cut) for a
+/// failure that no later step can mend. It is given the faces no later step moves or removes
+/// (see [`untouched_faces`]); a message rejects the solid there ([`SolidError::Rejected`]) and
+/// saves the costly steps, `None` goes on.
+pub type FineCheck<'a> = dyn Fn(&Mesh) -> Option<String> + Sync + 'a;
+
+/// The triangles of `mesh` (sharing its vertices) that lie wholly farther than `reach` from
+/// the boundary the cuts are taken round (`bvh`: the target and, for an extrusion, the rest of
+/// the swept region's boundary), on either side of it: every point of a face is within its
+/// longest edge of a corner, so the nearest corner's distance less that edge bounds it.
+fn untouched_faces(bvh: &TargetDistance, mesh: &Mesh, reach: f64) -> Mesh {
+    use rayon::prelude::*;
+    let edge = |t: usize| {
+        let c = mesh.corners(t);
+        (c[1] - c[0]).norm().max((c[2] - c[1]).norm()).max((c[0] - c[2]).norm())
+    };
+    let longest = (0..mesh.triangles.len()).map(edge).fold(0.0, f64::max);
+    let dist: Vec<f64> = mesh.vertices.par_iter().map(|p| bvh.signed(p, reach + longest).map_or(f64::INFINITY, f64::abs)).collect();
+    let far = |t: usize| mesh.triangles[t].iter().map(|&v| dist[v as usize]).fold(f64::INFINITY, f64::min) - edge(t) > reach;
+    Mesh { vertices: mesh.vertices.clone(), triangles: (0..mesh.triangles.len()).filter(|&t| far(t)).map(|t| mesh.triangles[t]).collect() }
 }
 
 /// What every shell thickened on one target shares: the target refined once near all their
@@ -681,6 +719,7 @@ fn solidify_on(
     shell_triangles: &[usize],
     opts: &ShellSolidOptions,
     on_step: &(dyn Fn(ThickenStep) + Sync),
+    check_fine: Option<&FineCheck<'_>>,
 ) -> Result<ShellSolid, SolidError> {
     on_step(ThickenStep::Preparing);
     let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
@@ -714,6 +753,10 @@ fn solidify_on(
                 // manifold by position as well as by index before edges are collapsed.
                 let mut m = drop_crumbs(&fine);
                 unpinch(&mut m, 1e-3);
+                if let Some(why) = check_fine.and_then(|check| check(&untouched_faces(bvh, &m, opts.untouched_beyond_mm()))) {
+                    lap("rejected before decimation");
+                    return Err(SolidError::Rejected(why));
+                }
                 // No chord may come closer to the object than the checks below allow where
                 // the grid mesh does not (`keepout::violations`, `verify::ClearanceReport::ok`).
                 let out = decimate_clear_of(&m, d, &|mesh: &Mesh| keepout::violating_triangles(bvh, mesh, 0.5 * opts.clearance_mm));
@@ -735,7 +778,9 @@ fn solidify_on(
         let min_gap = 0.5 * opts.clearance_mm;
         stats.carve_rounds = 0;
         for round in 0..4 {
-            let bad = keepout::violations(bvh, &solid.to_mesh(), min_gap);
+            let mesh = solid.to_mesh();
+            let solid_tree = TriangleBvh::new(&mesh);
+            let bad = keepout::violations(bvh, &mesh, &solid_tree, min_gap);
             lap(&format!("violations: {}", bad.len()));
             if bad.is_empty() {
                 break;
@@ -746,7 +791,8 @@ fn solidify_on(
             let radius = (1.5 + round as f64) * opts.resolution_mm + opts.clearance_mm;
             // Only the object's triangles the solid comes within three quarters of the
             // clearance of are cut around (more than `min_gap`, so none it leaves is a violation).
-            solid = keepout::carve_hulls(&solid, bvh, &bad, opts.clearance_mm + 0.1 * opts.resolution_mm, 0.75 * opts.clearance_mm, radius)?;
+            let cut = keepout::Cut { clearance: opts.clearance_mm + 0.1 * opts.resolution_mm, near: 0.75 * opts.clearance_mm, radius };
+            solid = keepout::carve_hulls(&solid, &solid_tree, bvh, &prepared.parent, &bad, cut)?;
             stats.carve_rounds = round + 1;
             if trace {
                 lap(&format!("carved round {round} ({} tris)", solid.num_tri()));
@@ -1077,5 +1123,38 @@ mod tests {
         assert!(e.contains("resolution_mm"), "{e}");
         assert!(matches!(solidify(&m, &[], &Default::default()), Err(SolidError::EmptyShell)));
         assert!(matches!(solidify(&m, &[99], &Default::default()), Err(SolidError::TriangleOutOfRange { index: 99, .. })));
+    }
+
+    #[test]
+    fn only_faces_out_of_every_later_step_s_reach_count_as_untouched() {
+        use crate::preview::primitives::cuboid;
+        let p = |x: f64, y: f64, z: f64| Point3::new(x, y, z);
+        let object = cuboid(&p(0.0, 0.0, 0.0), &p(10.0, 10.0, 10.0));
+        let dist = TargetDistance::closed(&object);
+        // Split to edges of 1 mm or less, like a level-set mesh.
+        let fine = |m: Mesh| {
+            let half: Vec<usize> = (0..m.triangles.len() / 2).collect();
+            crate::freeform::refine::refine_near_boundaries(&m, &[&half], 1.0, 1e3, 10_000_000).mesh
+        };
+        let reach = ShellSolidOptions::default().untouched_beyond_mm();
+        assert!(reach > 0.2 / 0.7947 && reach < 1.0, "{reach}");
+        // A roof 5 mm over the top: every face out of reach.
+        let roof = fine(cuboid(&p(-2.0, -2.0, 15.0), &p(12.0, 12.0, 17.0)));
+        assert_eq!(untouched_faces(&dist, &roof, reach).triangles.len(), roof.triangles.len());
+        // The same roof in 14 mm faces: some point of them might be near, so none counts.
+        assert!(untouched_faces(&dist, &cuboid(&p(-2.0, -2.0, 15.0), &p(12.0, 12.0, 17.0)), 1.35).triangles.is_empty());
+        // A lip 0.3 mm over the top edge, 0.3 mm thick, reaching 2 mm beyond the side: it stops
+        // the object going up, but only with faces the cuts round the object may still take
+        // away; its untouched faces lie beside the object.
+        let lip = fine(cuboid(&p(8.0, -2.0, 10.3), &p(12.0, 12.0, 10.6)));
+        let up = [Vector3::z()];
+        assert!(!super::super::verify::slides_out(&object, &lip, &up[0], 10.0));
+        let untouched = untouched_faces(&dist, &lip, reach);
+        assert!(!untouched.triangles.is_empty() && untouched.triangles.len() < lip.triangles.len());
+        assert!(super::super::verify::blocked_by(&object, &untouched, &up).is_none());
+        assert!(super::super::verify::blocked_by(&object, &roof, &up).is_some());
+        // Far inside counts as untouched too (nothing cuts there).
+        let core = fine(cuboid(&p(4.0, 4.0, 4.0), &p(6.0, 6.0, 6.0)));
+        assert_eq!(untouched_faces(&dist, &core, 1.35).triangles.len(), core.triangles.len());
     }
 }

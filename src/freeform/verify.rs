@@ -119,6 +119,22 @@ pub fn verify_solid(object: &Mesh, solid: &Mesh, free_directions: &[Vector3<f64>
     Ok(())
 }
 
+/// The first of `free_directions` along which the object, sliding out, touches one of the
+/// triangles of `faces` (any triangles, not necessarily closed: the faces of a solid that no
+/// later step will move, see [`super::thicken::FineCheck`]), as the [`VerifyError::Stuck`]
+/// [`verify_solid`] would give; `None` when every direction is clear of them.
+pub fn blocked_by(object: &Mesh, faces: &Mesh, free_directions: &[Vector3<f64>]) -> Option<VerifyError> {
+    if faces.triangles.is_empty() {
+        return None;
+    }
+    let tree = TriangleBvh::new(faces);
+    free_directions.iter().enumerate().find_map(|(k, d)| {
+        let sweep = d.try_normalize(1e-12)? * escape_distance(object, faces, d);
+        let hit = (0..object.triangles.len()).into_par_iter().any(|t| tree.hits_swept_triangle(&object.corners(t), &sweep));
+        hit.then_some(VerifyError::Stuck { direction: *d, index: k + 1, count: free_directions.len() })
+    })
+}
+
 /// True when `solid` does not overlap `object` and keeps at least half of `clearance_mm` from it
 /// at every vertex (see [`ClearanceReport::ok`]).
 pub fn clearance_ok(object: &Mesh, solid: &Mesh, clearance_mm: f64) -> bool {
@@ -221,5 +237,27 @@ mod tests {
         assert!(!slides_out(&object, &tall, &Vector3::new(1.0, 0.0, 0.0), 50.0));
         let moved = object.transformed(&Matrix4::new_translation(&Vector3::new(0.0, 0.0, 3.0)));
         assert!((escape_distance(&moved, &wall, &Vector3::new(0.0, 0.0, 2.0)) - 13.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn faces_in_the_way_are_found_and_faces_beside_are_not() {
+        let object = cube([0.0; 3], [10.0; 3]);
+        let up = [Vector3::new(0.0, 0.0, 1.0)];
+        // A roof's bottom face 5 mm above the top: in the way up.
+        let roof = cube([-2.0, -2.0, 15.0], [12.0, 12.0, 17.0]);
+        let bottom = Mesh::new(roof.vertices.clone(), vec![roof.triangles[0], roof.triangles[1]]);
+        match blocked_by(&object, &bottom, &up) {
+            Some(VerifyError::Stuck { index: 1, count: 1, .. }) => {}
+            other => panic!("expected the roof to be in the way, got {other:?}"),
+        }
+        // A wall beside the object is never in the way up; towards it, direction 2 is reported.
+        let wall = cube([13.0, -5.0, -5.0], [15.0, 15.0, 15.0]);
+        let both = [Vector3::new(0.0, 0.0, 1.0), Vector3::new(1.0, 0.0, 0.0)];
+        assert!(blocked_by(&object, &wall, &up).is_none());
+        match blocked_by(&object, &wall, &both) {
+            Some(VerifyError::Stuck { index: 2, count: 2, .. }) => {}
+            other => panic!("expected direction 2 to be blocked, got {other:?}"),
+        }
+        assert!(blocked_by(&object, &Mesh::default(), &both).is_none());
     }
 }

@@ -603,6 +603,85 @@ impl TriangleBvh {
         }
         false
     }
+
+    /// True when some triangle of the tree comes closer than `d` to the triangle `tri`
+    /// (touching or crossing counts). Exact: two triangles that do not touch are closest
+    /// between a corner of one and the other, or between an edge of each.
+    pub fn triangle_within(&self, tri: &[P3; 3], d: f64) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut lo = tri[0];
+        let mut hi = tri[0];
+        for c in &tri[1..] {
+            lo = lo.inf(c);
+            hi = hi.sup(c);
+        }
+        let (lo, hi) = (lo - V3::repeat(d), hi + V3::repeat(d));
+        let mut stack: Stack<u32> = Stack::new();
+        stack.push(0);
+        while let Some(ni) = stack.pop() {
+            let node = &self.nodes[ni as usize];
+            if (0..3).any(|k| node.bbox.min[k] > hi[k] || node.bbox.max[k] < lo[k]) {
+                continue;
+            }
+            if node.count > 0 {
+                if self.tris[node.start as usize..(node.start + node.count) as usize].iter().any(|t| triangles_closer(tri, t, d)) {
+                    return true;
+                }
+            } else {
+                stack.push(node.start);
+                stack.push(node.start + 1);
+            }
+        }
+        false
+    }
+}
+
+/// True when the triangles `a` and `b` touch or come closer than `d`: a corner of one closer
+/// to the other, two edges closer to each other, or an edge touching the other triangle.
+fn triangles_closer(a: &[P3; 3], b: &[P3; 3], d: f64) -> bool {
+    let d2 = d * d;
+    let corner_near = |p: &P3, t: &[P3; 3]| (closest_on_triangle(p, t).0 - p).norm_squared() < d2;
+    if a.iter().any(|p| corner_near(p, b)) || b.iter().any(|p| corner_near(p, a)) {
+        return true;
+    }
+    for i in 0..3 {
+        for j in 0..3 {
+            if segment_distance2(&a[i], &a[(i + 1) % 3], &b[j], &b[(j + 1) % 3]) < d2 {
+                return true;
+            }
+        }
+    }
+    (0..3).any(|i| segment_touches_triangle(&a[i], &a[(i + 1) % 3], b) || segment_touches_triangle(&b[i], &b[(i + 1) % 3], a))
+}
+
+/// Squared distance between the segments `p1`-`q1` and `p2`-`q2` (closest parameters clamped
+/// to the segments; a degenerate segment is its point).
+fn segment_distance2(p1: &P3, q1: &P3, p2: &P3, q2: &P3) -> f64 {
+    let (u, v, w) = (q1 - p1, q2 - p2, p1 - p2);
+    let (uu, vv, uv, uw, vw) = (u.norm_squared(), v.norm_squared(), u.dot(&v), u.dot(&w), v.dot(&w));
+    const TINY: f64 = 1e-30;
+    let (s, t) = if uu <= TINY && vv <= TINY {
+        (0.0, 0.0)
+    } else if uu <= TINY {
+        (0.0, (vw / vv).clamp(0.0, 1.0))
+    } else if vv <= TINY {
+        ((-uw / uu).clamp(0.0, 1.0), 0.0)
+    } else {
+        // Closest parameters of the two lines, s clamped first, then t and s again.
+        let det = uu * vv - uv * uv;
+        let s = if det > TINY * uu * vv { ((uv * vw - vv * uw) / det).clamp(0.0, 1.0) } else { 0.0 };
+        let t = (uv * s + vw) / vv;
+        if t < 0.0 {
+            ((-uw / uu).clamp(0.0, 1.0), 0.0)
+        } else if t > 1.0 {
+            (((uv - uw) / uu).clamp(0.0, 1.0), 1.0)
+        } else {
+            (s, t)
+        }
+    };
+    (w + u * s - v * t).norm_squared()
 }
 
 /// Opening angle (radians) at a common edge below which [`TriangleBvh::self_intersecting`]
@@ -944,5 +1023,31 @@ mod tests {
         // A triangle piercing a face.
         let pierce = [P3::new(0.3, 0.3, 0.0), P3::new(0.3, 0.3, 1.0), P3::new(0.35, 0.3, 1.0)];
         assert!(b.hits_swept_triangle(&pierce, &V3::zeros()));
+    }
+
+    #[test]
+    fn a_triangle_is_within_a_distance_exactly_where_its_nearest_point_is() {
+        let square = Mesh::new(
+            vec![P3::new(0.0, 0.0, 0.0), P3::new(10.0, 0.0, 0.0), P3::new(10.0, 10.0, 0.0), P3::new(0.0, 10.0, 0.0)],
+            vec![[0, 1, 2], [0, 2, 3]],
+        );
+        let b = TriangleBvh::new(&square);
+        // Parallel, 0.3 above the middle of the face: only the face is near (corner to face).
+        let above = [P3::new(4.0, 4.0, 0.3), P3::new(6.0, 4.0, 0.3), P3::new(5.0, 6.0, 0.3)];
+        assert!(b.triangle_within(&above, 0.31) && !b.triangle_within(&above, 0.29));
+        // Big and crossing the face through its middle, every corner and edge-to-edge pair far
+        // away: caught by the edge that pierces it.
+        let pierce = [P3::new(5.0, 5.0, -20.0), P3::new(5.0, -30.0, 20.0), P3::new(5.0, 40.0, 20.0)];
+        assert!(b.triangle_within(&pierce, 1e-9) && b.triangle_within(&pierce, 0.0));
+        // An edge along the square's edge x = 10, 0.2 beyond it in x and 0.25 up (parallel edges);
+        // the triangle's corners and the square's corners are all farther than 1.
+        let skew = [P3::new(10.2, -5.0, 0.25), P3::new(10.2, 15.0, 0.25), P3::new(30.0, 5.0, 20.0)];
+        let gap = (0.2f64 * 0.2 + 0.25 * 0.25).sqrt();
+        assert!(b.triangle_within(&skew, gap + 1e-9) && !b.triangle_within(&skew, gap - 1e-9));
+        assert!((segment_distance2(&skew[0], &skew[1], &square.vertices[1], &square.vertices[2]) - gap * gap).abs() < 1e-12);
+        // Degenerate and parallel segments.
+        let (o, x) = (P3::new(0.0, 0.0, 0.0), P3::new(1.0, 0.0, 0.0));
+        assert!((segment_distance2(&o, &o, &P3::new(0.0, 2.0, 0.0), &P3::new(0.0, 2.0, 0.0)) - 4.0).abs() < 1e-12);
+        assert!((segment_distance2(&o, &x, &P3::new(3.0, 1.0, 0.0), &P3::new(5.0, 1.0, 0.0)) - 5.0).abs() < 1e-12);
     }
 }
