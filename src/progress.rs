@@ -100,3 +100,12 @@ impl Drop for CandidateBars {
         }
     }
 }
+
+/// This process's peak resident memory (VmHWM), kB; 0 where /proc is not there (for the
+/// benchmarks and the `AUTOCONNECT_TRACE` lines).
+pub fn peak_rss_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok()))
+        .unwrap_or(0)
+}

@@ -140,15 +140,7 @@ pub fn scaling_case(triangles: usize) -> Result<(f64, f64, usize, u64)> {
     let b = mesh.bbox();
     let grow = 2.0 * (opts.clearance_mm + opts.thickness_mm + 2.0 * opts.resolution_mm);
     let grid = 2.0 * (0..3).map(|k| (b.size()[k] + grow) / opts.resolution_mm).product::<f64>();
-    Ok((ms, grid, solid.stats.triangles, peak_rss_kb()))
-}
-
-/// This process's peak resident memory (VmHWM), kB; 0 where /proc is not there.
-fn peak_rss_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok()))
-        .unwrap_or(0)
+    Ok((ms, grid, solid.stats.triangles, crate::progress::peak_rss_kb()))
 }
 
 /// Runs each scaling case in a child process (`exe bench` with [`SCALING_CASE_ENV`] set) and

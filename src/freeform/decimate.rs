@@ -61,7 +61,7 @@ pub struct Decimated {
 /// Decimates a closed, oriented, manifold `mesh` within `opts` (see the module doc), with no
 /// keep-out: [`decimate_clear_of`] with nothing to keep clear of.
 pub fn decimate(mesh: &Mesh, opts: &DecimateOptions) -> Decimated {
-    decimate_clear_of(mesh, opts, &|m: &Mesh| vec![false; m.triangles.len()])
+    decimate_clear_of(mesh, opts, &|m: &Mesh, _: &TriangleBvh| vec![false; m.triangles.len()])
 }
 
 /// Cosine of the largest angle between a decimated triangle's normal and the fine surface's
@@ -89,8 +89,12 @@ const LOCAL_FRACTION: f64 = 0.02;
 /// Factor on the bound when a passing mesh has more triangles than asked.
 const LOOSEN: f64 = 1.2;
 
+/// Flags, per triangle of a mesh (given with its tree), where it comes closer to an object than
+/// a caller's checks allow (see [`decimate_clear_of`]).
+pub type KeepOut<'a> = dyn Fn(&Mesh, &TriangleBvh) -> Vec<bool> + Sync + 'a;
+
 /// Decimates a closed, oriented, manifold `mesh` within `opts` and keeps it clear of an object:
-/// `keep_out(m)` flags, per triangle of a mesh `m`, where it comes closer to the object than the
+/// `keep_out(m, tree of m)` flags, per triangle of a mesh `m`, where it comes closer to the object than the
 /// caller's checks allow. Besides the measured deviation (module doc: against `mesh` as given),
 /// a decimation is accepted only when it is watertight, oriented and manifold, has no
 /// self-intersection ([`TriangleBvh::self_intersecting`]) where the repaired fine mesh has
@@ -100,7 +104,7 @@ const LOOSEN: f64 = 1.2;
 /// vertex is locked first, then the fine vertices in a ball around it; around each defect, a ball
 /// of them; and the simplification is rerun, so the rest of the mesh stays decimated. The result has at most `opts.max_triangles` triangles when some passing
 /// decimation has; otherwise the passing one with the fewest, flagged.
-pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn(&Mesh) -> Vec<bool> + Sync)) -> Decimated {
+pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut<'_>) -> Decimated {
     let fine_triangles = mesh.triangles.len();
     let input = mesh;
     let keep = || Decimated {
@@ -120,45 +124,56 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
     // they stood collapsed, so that the decimation starts from a surface without them. The
     // deviation is still measured against the level-set mesh as given, except at the spikes'
     // tips (within 2 um of the repaired surface on the mug shells, up to 1 mm on the boot's).
-    let repaired;
-    let mesh = {
-        let bad = TriangleBvh::new(input).self_intersecting();
-        let before = bad.iter().filter(|&&x| x).count();
-        if before == 0 {
-            input
-        } else {
-            let (m, spikes) = crate::mesh::clean::remove_folded_spikes(input, &bad);
-            let (m, collapsed) = crate::mesh::clean::collapse_short_edges(&m, NEEDLE_EDGE_MM);
-            if trace {
-                let after = TriangleBvh::new(&m).self_intersecting().iter().filter(|&&x| x).count();
-                eprintln!("[decimate] level-set mesh: {before} self-intersecting triangles; {spikes} folded spikes removed, {collapsed} needle edges collapsed, {after} left");
-            }
-            repaired = m;
-            &repaired
+    // Each tree of a fine mesh and its self-intersection test is made once: they are the
+    // largest things a decimation holds (about 200 bytes per triangle each).
+    let prologue = std::time::Instant::now();
+    let input_tree = TriangleBvh::new(input);
+    let input_crossing = input_tree.self_intersecting();
+    let before = input_crossing.iter().filter(|&&x| x).count();
+    let repaired: Option<(Mesh, TriangleBvh)> = (before > 0).then(|| {
+        let (m, spikes) = crate::mesh::clean::remove_folded_spikes(input, &input_crossing);
+        let (m, collapsed) = crate::mesh::clean::collapse_short_edges(&m, NEEDLE_EDGE_MM);
+        let tree = TriangleBvh::new(&m);
+        if trace {
+            eprintln!("[decimate] level-set mesh: {before} self-intersecting triangles; {spikes} folded spikes removed, {collapsed} needle edges collapsed");
         }
+        (m, tree)
+    });
+    // The mesh decimated, its tree, and the tree of the mesh the deviation is measured against.
+    let (mesh, tree, reference) = match &repaired {
+        Some((m, t)) => (m, t, &input_tree),
+        None => (input, &input_tree, &input_tree),
     };
     // Positions relative to the box centre, so f32 keeps about 1e-5 mm on objects of a metre.
     let centre = mesh.bbox().center();
     let positions: Vec<[f32; 3]> =
         mesh.vertices.iter().map(|p| [(p.x - centre.x) as f32, (p.y - centre.y) as f32, (p.z - centre.z) as f32]).collect();
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-    let fine_tree = std::sync::OnceLock::new();
     // The tips of the zero-volume spikes the repair removed lie off the repaired surface (up to
     // 1 mm on the boot's shells) and hold no material: they are not compared, or no decimation
     // could ever pass (locks cannot bring back what the repair took away). Every other vertex
     // of the level-set mesh is.
-    let spike_tips: Vec<bool> = if std::ptr::eq(mesh, input) {
+    let spike_tips: Vec<bool> = if repaired.is_none() {
         Vec::new()
     } else {
-        let t = fine_tree.get_or_init(|| TriangleBvh::new(mesh));
-        input.vertices.par_iter().map(|p| t.nearest(p, f64::INFINITY).is_none_or(|n| n.distance > limit)).collect()
+        input.vertices.par_iter().map(|p| tree.nearest(p, f64::INFINITY).is_none_or(|n| n.distance > limit)).collect()
     };
     if trace && !spike_tips.is_empty() {
         eprintln!("[decimate] {} level-set vertices are spike tips the repair removed (not compared)", spike_tips.iter().filter(|&&x| x).count());
     }
-    let reference_tree = std::sync::OnceLock::new();
+    if trace {
+        eprintln!("[decimate] fine trees and checks made in {:.0} ms", prologue.elapsed().as_secs_f64() * 1e3);
+    }
     let fine_keep_out = std::sync::OnceLock::new();
+    // Where the mesh decimated crosses itself: nowhere when it is the level-set mesh as given
+    // (it had no crossing, or it would have been repaired).
     let fine_crossing = std::sync::OnceLock::new();
+    if repaired.is_none() {
+        let _ = fine_crossing.set(input_crossing);
+    } else if trace {
+        let left = fine_crossing.get_or_init(|| tree.self_intersecting()).iter().filter(|&&x| x).count();
+        eprintln!("[decimate] {left} self-intersecting triangles left after the repair");
+    }
     let (weld, _) = mesh.position_ids();
     let mut ring: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
     for t in &mesh.triangles {
@@ -210,9 +225,6 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             bound *= 0.5;
             continue;
         }
-        let tree = fine_tree.get_or_init(|| TriangleBvh::new(mesh));
-        let reference: &TriangleBvh =
-            if std::ptr::eq(mesh, input) { tree } else { reference_tree.get_or_init(|| TriangleBvh::new(input)) };
         let mut coarse_tree = TriangleBvh::new(&candidate);
         let mut m = measure(input, reference, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
         // Thin triangles standing across the surface (three corners nearly on one line, left
@@ -270,6 +282,15 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
             // wider each round.
             let round = far_rounds;
             far_rounds += 1;
+            // Triangles tilted over (measured with the deviation, so known already) are locked
+            // as the first defect round would lock them: the rerun mends both at once.
+            for t in (0..candidate.triangles.len()).filter(|&t| m.tilted[t]) {
+                let (c, r) = radius(t);
+                for &v in &candidate.triangles[t] {
+                    lock[used[v as usize] as usize] = true;
+                }
+                lock_ball(&mut lock, &c, 0.5 * r);
+            }
             if round == 0 {
                 for &t in &far_triangles {
                     let [a, b, c] = candidate.corners(t);
@@ -298,10 +319,10 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &(dyn Fn
         // Defects the deviation cannot see: folds and crossings lie on the surface.
         let defects_start = std::time::Instant::now();
         let crossing = coarse_tree.self_intersecting();
-        let close = keep_out(&candidate);
+        let close = keep_out(&candidate, &coarse_tree);
         // Where the fine mesh is too close as well, the caller cuts the object's neighbourhood
         // out; only what the decimation made worse is redone here.
-        let fine_close: &[bool] = if close.iter().any(|&x| x) { fine_keep_out.get_or_init(|| keep_out(mesh)) } else { &[] };
+        let fine_close: &[bool] = if close.iter().any(|&x| x) { fine_keep_out.get_or_init(|| keep_out(mesh, tree)) } else { &[] };
         // Flags of `candidate`'s triangles that `fine_flags` does not have anywhere near them.
         let not_inherited = |flags: &[bool], fine_flags: &[bool]| -> Vec<bool> {
             (0..candidate.triangles.len())
@@ -739,13 +760,13 @@ mod tests {
         // 0.05 mm deviation cross it, so the decimation must hold them off (a tighter bound).
         let fine = Solid::sphere(20.0, 256).unwrap().to_mesh();
         let inner = (0..fine.triangles.len()).map(|t| fine.barycentre(t).coords.norm()).fold(f64::INFINITY, f64::min);
-        let keep_out = |m: &Mesh| (0..m.triangles.len()).map(|t| m.barycentre(t).coords.norm() < inner - 0.02).collect::<Vec<bool>>();
-        assert!(!keep_out(&fine).iter().any(|&x| x), "the fine mesh keeps the gap");
+        let keep_out = |m: &Mesh, _: &TriangleBvh| (0..m.triangles.len()).map(|t| m.barycentre(t).coords.norm() < inner - 0.02).collect::<Vec<bool>>();
+        assert!(!keep_out(&fine, &TriangleBvh::new(&fine)).iter().any(|&x| x), "the fine mesh keeps the gap");
         let plain = decimate(&fine, &DecimateOptions::default());
-        assert!(keep_out(&plain.mesh).iter().any(|&x| x), "without the keep-out some chord comes closer");
+        assert!(keep_out(&plain.mesh, &TriangleBvh::new(&plain.mesh)).iter().any(|&x| x), "without the keep-out some chord comes closer");
         let d = decimate_clear_of(&fine, &DecimateOptions::default(), &keep_out);
         assert!(d.decimated && d.mesh.triangles.len() * 4 < 3 * fine.triangles.len(), "{} of {}", d.mesh.triangles.len(), fine.triangles.len());
-        assert!(!keep_out(&d.mesh).iter().any(|&x| x));
+        assert!(!keep_out(&d.mesh, &TriangleBvh::new(&d.mesh)).iter().any(|&x| x));
         assert!(d.deviation_mm <= 0.05);
         assert!(crate::mesh::check::inspect(&d.mesh).printable());
     }

@@ -56,7 +56,8 @@ pub(crate) fn violations(bvh: &TargetDistance, solid: &Mesh, solid_tree: &Triang
 /// Per triangle of `solid`: it crosses the object, or one of its corners or its centre comes
 /// closer than `min_gap` to it (inside counts as closer), or an object vertex comes closer than
 /// `min_gap` to it: the places [`violations`] reports, by triangle (for the decimation to redo).
-pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, min_gap: f64) -> Vec<bool> {
+/// `tree` is the tree of `solid`'s triangles.
+pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, tree: &TriangleBvh, min_gap: f64) -> Vec<bool> {
     let sd: Vec<f64> = solid.vertices.par_iter().map(|p| bvh.signed(p, f64::INFINITY).unwrap_or(f64::INFINITY)).collect();
     let mut flags: Vec<bool> = (0..solid.triangles.len())
         .into_par_iter()
@@ -74,7 +75,6 @@ pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, min_gap: f
             bvh.closest(&solid.barycentre(t), min_gap).is_some() || bvh.hits_triangle(&c)
         })
         .collect();
-    let tree = TriangleBvh::new(solid);
     let near: Vec<usize> = bvh.boundary_vertices().into_par_iter().filter_map(|q| tree.nearest(&q, min_gap).map(|n| n.triangle)).collect();
     for t in near {
         flags[t] = true;

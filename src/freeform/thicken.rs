@@ -242,6 +242,25 @@ pub(crate) struct SurfaceRegion {
     max_gradient: f64,
 }
 
+/// The region's triangles as [`SurfaceRegion::in_space`] reads them, in the leaf order of the
+/// surface's tree, so the triangles of one leaf are read from one stretch of memory (the blend
+/// sums some 70 triangles per call, hundreds of thousands of calls per shell).
+pub(crate) struct BlendFaces<'b> {
+    bvh: &'b TriangleBvh,
+    faces: Vec<BlendFace>,
+}
+
+/// One triangle of [`BlendFaces`].
+struct BlendFace {
+    normal: Vector3<f64>,
+    area: f64,
+    /// The region's linear interpolant on the triangle: its value at the first corner and its
+    /// in-plane gradient.
+    value: f64,
+    gradient: Vector3<f64>,
+    first_corner: Point3<f64>,
+}
+
 /// Neighbourhood of the blend in space, as a multiple of the distance to the surface.
 const BLEND_REACH: f64 = 1.5;
 
@@ -347,7 +366,7 @@ impl SurfaceRegion {
     /// the surface; in the wedge outside a crease, where the nearest point is the same for a
     /// whole range of directions, the faces on both sides contribute and the cut bisects the
     /// wedge instead of being undetermined. Continuous in `p`.
-    pub(crate) fn in_space(&self, bvh: &TriangleBvh, p: &Point3<f64>, nearest: &Nearest, first_corners: &[Point3<f64>]) -> f64 {
+    pub(crate) fn in_space(&self, faces: &BlendFaces, p: &Point3<f64>, nearest: &Nearest) -> f64 {
         let d0 = nearest.distance;
         let at_nearest = self.at(nearest.triangle, &nearest.bary);
         if d0 <= 1e-9 {
@@ -356,9 +375,10 @@ impl SurfaceRegion {
         let reach = BLEND_REACH * d0;
         let inv_reach4 = reach.powi(-4);
         let (mut sw, mut swg) = (0.0, 0.0);
-        bvh.for_each_within(p, reach, |t, q, d2| {
+        faces.bvh.for_each_slot_within(p, reach, |slot, q, d2| {
+            let face = &faces.faces[slot];
             let d = d2.sqrt().max(1e-12);
-            let cos = bvh.face_normal(t).dot(&(p - q)) / d;
+            let cos = face.normal.dot(&(p - q)) / d;
             if cos <= 0.0 {
                 return;
             }
@@ -366,19 +386,33 @@ impl SurfaceRegion {
             if falloff <= 0.0 {
                 return;
             }
-            let w = cos * cos * falloff * self.areas[t].min(std::f64::consts::PI * (reach * reach - d2));
-            let (f0, grad) = self.linear[t];
+            let w = cos * cos * falloff * face.area.min(std::f64::consts::PI * (reach * reach - d2));
             sw += w;
             // The interpolant at the closest point mirrored back from the projection of `p`
             // (the projection itself when it falls inside the triangle).
             let mirrored = q.coords * 2.0 - p.coords;
-            swg += w * (f0 + grad.dot(&(mirrored - first_corners[t].coords)));
+            swg += w * (face.value + face.gradient.dot(&(mirrored - face.first_corner.coords)));
         });
         if sw > 0.0 {
             swg / sw
         } else {
             at_nearest
         }
+    }
+
+    /// What [`Self::in_space`] reads of every triangle of `surface` (the mesh the region was
+    /// built on, whose tree `bvh` is), in the tree's leaf order.
+    pub(crate) fn blend_faces<'b>(&self, surface: &Mesh, bvh: &'b TriangleBvh) -> BlendFaces<'b> {
+        let faces = bvh
+            .leaf_order()
+            .iter()
+            .map(|&t| {
+                let t = t as usize;
+                let (value, gradient) = self.linear[t];
+                BlendFace { normal: bvh.face_normal(t), area: self.areas[t], value, gradient, first_corner: surface.vertices[surface.triangles[t][0] as usize] }
+            })
+            .collect();
+        BlendFaces { bvh, faces }
     }
 
     /// The value at a point of triangle `t` with barycentric coordinates `bary`.
@@ -724,7 +758,12 @@ fn solidify_on(
     on_step(ThickenStep::Preparing);
     let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
     let t0 = std::time::Instant::now();
-    let lap = |what: &str| if trace { eprintln!("[thicken] {what}: {:.0} ms", t0.elapsed().as_secs_f64() * 1e3) };
+    // Each step's time, and the process's peak memory so far (where /proc tells it).
+    let lap = |what: &str| {
+        if trace {
+            eprintln!("[thicken] {what}: {:.0} ms, peak {} MB", t0.elapsed().as_secs_f64() * 1e3, crate::progress::peak_rss_kb() / 1024)
+        }
+    };
     let surface = &prepared.surface;
     let patch = prepared.patch(shell_triangles);
     let bvh = &prepared.dist;
@@ -753,13 +792,14 @@ fn solidify_on(
                 // manifold by position as well as by index before edges are collapsed.
                 let mut m = drop_crumbs(&fine);
                 unpinch(&mut m, 1e-3);
+                lap("crumbs dropped");
                 if let Some(why) = check_fine.and_then(|check| check(&untouched_faces(bvh, &m, opts.untouched_beyond_mm()))) {
                     lap("rejected before decimation");
                     return Err(SolidError::Rejected(why));
                 }
                 // No chord may come closer to the object than the checks below allow where
                 // the grid mesh does not (`keepout::violations`, `verify::ClearanceReport::ok`).
-                let out = decimate_clear_of(&m, d, &|mesh: &Mesh| keepout::violating_triangles(bvh, mesh, 0.5 * opts.clearance_mm));
+                let out = decimate_clear_of(&m, d, &|mesh: &Mesh, tree: &TriangleBvh| keepout::violating_triangles(bvh, mesh, tree, 0.5 * opts.clearance_mm));
                 stats.decimated = out.decimated;
                 stats.decimation_deviation_mm = out.deviation_mm;
                 lap(&format!("decimated {} -> {} tris, deviation {:.4} mm", out.fine_triangles, out.mesh.triangles.len(), out.deviation_mm));
@@ -930,7 +970,7 @@ fn shell_level_set(
     // Where the nearest value is that far above the layer term, or that far below zero, the
     // blend cannot change the field's value (above) or its sign (below), and is skipped.
     let spread = |d: f64| (2.0 * BLEND_REACH + 1.0) * region.max_gradient * d + res;
-    let first_corners: Vec<Point3<f64>> = object.triangles.iter().map(|t| object.vertices[t[0] as usize]).collect();
+    let blend_faces = region.blend_faces(object, &dist.bvh);
     // The field can only be positive within the blend's reach of a triangle touching the
     // region; elsewhere (most of the box: the object's inside, the far side) it answers a
     // constant negative value without any distance query.
@@ -1006,7 +1046,7 @@ fn shell_level_set(
             return layer;
         }
         count(4);
-        layer.min(region.in_space(&dist.bvh, &p, &n, &first_corners))
+        layer.min(region.in_space(&blend_faces, &p, &n))
     };
     let solid = Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm));
     if trace {

@@ -520,6 +520,19 @@ impl TriangleBvh {
     /// Calls `f(triangle, closest point, squared distance)` for every triangle closer to `p`
     /// than `radius`.
     pub fn for_each_within(&self, p: &P3, radius: f64, mut f: impl FnMut(usize, &P3, f64)) {
+        self.for_each_slot_within(p, radius, |s, q, dd| f(self.order[s] as usize, q, dd));
+    }
+
+    /// The mesh triangle at each position of the tree's leaf order (see
+    /// [`Self::for_each_slot_within`]).
+    pub fn leaf_order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// [`Self::for_each_within`] naming each triangle by its position in the leaf order
+    /// ([`Self::leaf_order`]) instead of its mesh index: data per triangle stored in that order
+    /// is read in memory order, a leaf's triangles next to each other.
+    pub fn for_each_slot_within(&self, p: &P3, radius: f64, mut f: impl FnMut(usize, &P3, f64)) {
         if self.nodes.is_empty() {
             return;
         }
@@ -533,11 +546,10 @@ impl TriangleBvh {
             }
             if node.count > 0 {
                 for s in node.start as usize..(node.start + node.count) as usize {
-                    let t = self.order[s];
                     let (q, _, _) = closest_on_triangle(p, &self.tris[s]);
                     let dd = (q - p).norm_squared();
                     if dd < r2 {
-                        f(t as usize, &q, dd);
+                        f(s, &q, dd);
                     }
                 }
             } else {
@@ -1049,5 +1061,26 @@ mod tests {
         let (o, x) = (P3::new(0.0, 0.0, 0.0), P3::new(1.0, 0.0, 0.0));
         assert!((segment_distance2(&o, &o, &P3::new(0.0, 2.0, 0.0), &P3::new(0.0, 2.0, 0.0)) - 4.0).abs() < 1e-12);
         assert!((segment_distance2(&o, &x, &P3::new(3.0, 1.0, 0.0), &P3::new(5.0, 1.0, 0.0)) - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn triangles_named_by_leaf_position_are_the_same_triangles_at_the_same_points() {
+        // A bumpy sheet of 800 triangles, so the tree has many leaves in an order of its own.
+        let n = 20;
+        let vertices: Vec<P3> = (0..=n).flat_map(|i| (0..=n).map(move |j| P3::new(i as f64, j as f64, (0.7 * i as f64).sin() + (0.3 * j as f64).cos()))).collect();
+        let id = |i: usize, j: usize| (i * (n + 1) + j) as u32;
+        let triangles: Vec<[u32; 3]> = (0..n).flat_map(|i| (0..n).flat_map(move |j| [[id(i, j), id(i + 1, j), id(i + 1, j + 1)], [id(i, j), id(i + 1, j + 1), id(i, j + 1)]])).collect();
+        let b = TriangleBvh::new(&Mesh::new(vertices, triangles));
+        let order = b.leaf_order();
+        assert_eq!(order.len(), 2 * n * n);
+        assert!(order.iter().enumerate().any(|(s, &t)| s != t as usize), "the leaf order is not the mesh order");
+        for p in [P3::new(3.3, 7.1, 2.0), P3::new(10.0, 10.0, -1.0), P3::new(-2.0, 5.0, 0.0)] {
+            let mut by_index = Vec::new();
+            b.for_each_within(&p, 2.5, |t, q, d2| by_index.push((t, *q, d2)));
+            let mut by_slot = Vec::new();
+            b.for_each_slot_within(&p, 2.5, |s, q, d2| by_slot.push((order[s] as usize, *q, d2)));
+            assert!(!by_index.is_empty());
+            assert_eq!(by_index, by_slot);
+        }
     }
 }
