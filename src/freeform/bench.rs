@@ -200,7 +200,6 @@ mod profile {
     #[ignore]
     fn profile_thicken() {
         use super::*;
-        use crate::freeform::thicken::solidify_candidate;
         let want = std::env::var("PROFILE_MESH").unwrap_or_else(|_| "mug".into());
         let dir = shared_public_dir().expect("shared meshes");
         let (_, file, scale, rot) = MESHES.iter().copied().find(|m| m.0 == want).expect("known mesh");
@@ -211,10 +210,13 @@ mod profile {
         let shells = finish(&g, &chosen);
         let limit: usize = std::env::var("PROFILE_SHELLS").ok().and_then(|v| v.parse().ok()).unwrap_or(usize::MAX);
         let first: usize = std::env::var("PROFILE_FROM").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+        // As the pipeline does: the targets prepared once for every chosen shell.
+        let solid_opts = ShellSolidOptions::for_object(&mesh, 3.0, 0.2);
+        let prepared = PreparedTarget::for_shells(&mesh, &shells, &solid_opts).unwrap();
         for (i, s) in shells.iter().enumerate().skip(first).take(limit) {
             eprintln!("shell {i} {:?}", s.target);
             let t = Instant::now();
-            let r = solidify_candidate(&mesh, s, &ShellSolidOptions::for_object(&mesh, 3.0, 0.2));
+            let r = solidify_candidate_with(&prepared, s, &solid_opts, &|_| {}, None).map(|s| s.mesh);
             eprintln!(
                 "shell {i} {:?} ({} of {} tris): {:.0} ms, {}",
                 s.target,

@@ -377,16 +377,19 @@ impl SurfaceRegion {
         let (mut sw, mut swg) = (0.0, 0.0);
         faces.bvh.for_each_slot_within(p, reach, |slot, q, d2| {
             let face = &faces.faces[slot];
-            let d = d2.sqrt().max(1e-12);
-            let cos = face.normal.dot(&(p - q)) / d;
-            if cos <= 0.0 {
+            // The cosine's sign and square, and the falloff, from the squared distance alone
+            // (no root or division per triangle beyond these).
+            let facing = face.normal.dot(&(p - q));
+            if facing <= 0.0 {
                 return;
             }
-            let falloff = d.powi(-4) - inv_reach4;
+            let d2 = d2.max(1e-24);
+            let falloff = 1.0 / (d2 * d2) - inv_reach4;
             if falloff <= 0.0 {
                 return;
             }
-            let w = cos * cos * falloff * face.area.min(std::f64::consts::PI * (reach * reach - d2));
+            let cos2 = facing * facing / d2;
+            let w = cos2 * falloff * face.area.min(std::f64::consts::PI * (reach * reach - d2));
             sw += w;
             // The interpolant at the closest point mirrored back from the projection of `p`
             // (the projection itself when it falls inside the triangle).
@@ -561,7 +564,9 @@ fn untouched_faces(bvh: &TargetDistance, mesh: &Mesh, reach: f64) -> Mesh {
 
 /// What every shell thickened on one target shares: the target refined once near all their
 /// boundaries, its distance trees (built once), and a cache of the distance queries on the
-/// level-set lattice, which every shell's level set samples at the same points.
+/// level-set lattice, which every shell's level set samples at the same points. (Each shell's
+/// region lives on a refinement near its own border, [`OwnSurface`], so a shell's solid is the
+/// same whichever other shells share its target.)
 pub struct PreparedTarget<'a> {
     /// The target mesh the shells index into.
     source: &'a Mesh,
@@ -638,12 +643,96 @@ impl<'a> PreparedTarget<'a> {
         same_sweep && (std::ptr::eq(self.source, &shell.target_mesh) || *self.source == shell.target_mesh)
     }
 
-    /// The refined triangles of the patch made of the source triangles `shell`.
-    fn patch(&self, shell: &[usize]) -> Vec<usize> {
+    /// The target refined near the border of `shell` (source triangles) alone, for that
+    /// shell's region (see [`OwnSurface`]).
+    fn own_surface(&self, shell: &[usize], opts: &ShellSolidOptions) -> OwnSurface {
+        let (mesh, parent) = if opts.smoothing > 0.0 {
+            let edge = (0.5 * opts.smoothing).max(opts.resolution_mm);
+            let r = refine_near_boundaries(self.source, &[shell], edge, 2.0 * opts.smoothing + edge, MAX_REFINED_TRIANGLES);
+            (r.mesh, r.parent)
+        } else {
+            (self.source.clone(), (0..self.source.triangles.len() as u32).collect())
+        };
+        let mut start = vec![0u32; self.source.triangles.len() + 1];
+        for &p in &parent {
+            start[p as usize + 1] += 1;
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut fill = start.clone();
+        let mut pieces = vec![0u32; parent.len()];
+        for (t, &p) in parent.iter().enumerate() {
+            pieces[fill[p as usize] as usize] = t as u32;
+            fill[p as usize] += 1;
+        }
         let mut member = vec![false; self.source.triangles.len()];
         shell.iter().for_each(|&t| member[t] = true);
-        (0..self.parent.len()).filter(|&t| member[self.parent[t] as usize]).collect()
+        let patch = (0..parent.len()).filter(|&t| member[parent[t] as usize]).collect();
+        let bvh = TriangleBvh::new(&mesh);
+        OwnSurface { mesh, bvh, start, pieces, patch }
     }
+}
+
+/// One shell's own refinement of its target: the source triangles split near this shell's
+/// border only. The shared refinement ([`PreparedTarget`], split near every shell's border so
+/// that one cache of distance queries serves them all) has about three times the triangles
+/// near any one shell where the shells overlap, and the region's blend in space sums over
+/// every triangle near a point: the region lives on this mesh instead, and a point found on
+/// the shared surface is located in this one through the source triangle both split.
+struct OwnSurface {
+    mesh: Mesh,
+    bvh: TriangleBvh,
+    /// Per source triangle `p`, its pieces here are `pieces[start[p]..start[p + 1]]`.
+    start: Vec<u32>,
+    pieces: Vec<u32>,
+    /// The pieces of the shell's triangles.
+    patch: Vec<usize>,
+}
+
+impl OwnSurface {
+    /// The piece of source triangle `parent` that holds `x` (a point of that source triangle)
+    /// and `x`'s barycentric coordinates in it: the piece where the smallest coordinate is
+    /// largest (all of them non-negative inside it, up to rounding).
+    fn locate(&self, parent: usize, x: &Point3<f64>) -> (usize, [f64; 3]) {
+        let mut best = (usize::MAX, [0.0; 3], f64::NEG_INFINITY);
+        for &t in &self.pieces[self.start[parent] as usize..self.start[parent + 1] as usize] {
+            let t = t as usize;
+            if let Some(b) = barycentric(&self.mesh.corners(t), x) {
+                let worst = b[0].min(b[1]).min(b[2]);
+                if worst > best.2 {
+                    best = (t, b, worst);
+                }
+                if worst >= 0.0 {
+                    break;
+                }
+            }
+        }
+        if best.0 == usize::MAX {
+            // Every piece degenerate (cannot happen for a source triangle with area): the
+            // nearest piece anywhere.
+            return match self.bvh.nearest(x, f64::INFINITY) {
+                Some(n) => (n.triangle, n.bary),
+                None => (0, [1.0, 0.0, 0.0]),
+            };
+        }
+        (best.0, best.1)
+    }
+}
+
+/// Barycentric coordinates of the projection of `x` onto the plane of triangle `c`, or `None`
+/// for a degenerate triangle.
+fn barycentric(c: &[Point3<f64>; 3], x: &Point3<f64>) -> Option<[f64; 3]> {
+    let (e0, e1, v) = (c[1] - c[0], c[2] - c[0], x - c[0]);
+    let (d00, d01, d11) = (e0.dot(&e0), e0.dot(&e1), e1.dot(&e1));
+    let (d20, d21) = (v.dot(&e0), v.dot(&e1));
+    let denom = d00 * d11 - d01 * d01;
+    if !(denom > 1e-18 * d00.max(d11).powi(2)) {
+        return None;
+    }
+    let b1 = (d11 * d20 - d01 * d21) / denom;
+    let b2 = (d00 * d21 - d01 * d20) / denom;
+    Some([1.0 - b1 - b2, b1, b2])
 }
 
 fn same_target(a: &super::ShellCandidate, b: &super::ShellCandidate) -> bool {
@@ -764,10 +853,9 @@ fn solidify_on(
             eprintln!("[thicken] {what}: {:.0} ms, peak {} MB", t0.elapsed().as_secs_f64() * 1e3, crate::progress::peak_rss_kb() / 1024)
         }
     };
-    let surface = &prepared.surface;
-    let patch = prepared.patch(shell_triangles);
     let bvh = &prepared.dist;
-    let region = SurfaceRegion::new(surface, &patch, opts.smoothing, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.smoothing);
+    let own = prepared.own_surface(shell_triangles, opts);
+    let region = SurfaceRegion::new(&own.mesh, &own.patch, opts.smoothing, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.smoothing);
     lap("region");
     let mut stats = SolidStats {
         resolution_mm: opts.resolution_mm,
@@ -781,7 +869,7 @@ fn solidify_on(
     for shift in [0.0, 0.37, 0.61] {
         on_step(ThickenStep::LevelSet);
         let cache = if shift == 0.0 { prepared.cache.as_ref() } else { None };
-        let fine = shell_level_set(bvh, cache, &region, surface, opts, shift * opts.resolution_mm)?;
+        let fine = shell_level_set(bvh, cache, &region, prepared, &own, opts, shift * opts.resolution_mm)?;
         lap("level set");
         stats.fine_triangles = fine.num_tri();
         // Print resolution first: every later check and cut works on the mesh that is printed.
@@ -938,13 +1026,17 @@ fn shell_level_set(
     dist: &TargetDistance,
     cache: Option<&LatticeCache>,
     region: &SurfaceRegion,
-    object: &Mesh,
+    prepared: &PreparedTarget<'_>,
+    own: &OwnSurface,
     opts: &ShellSolidOptions,
     shift: f64,
 ) -> Result<Solid, SolidError> {
     let (c, t, res) = (opts.clearance_mm, opts.thickness_mm, opts.resolution_mm);
     let margin = 2.0 * res;
     let reach = c + t + margin;
+    // The region lives on the shell's own refinement; the distance queries (and their cache)
+    // on the shared one.
+    let (object, shared) = (&own.mesh, &prepared.surface);
     let mut bounds = Aabb::empty();
     for tri in 0..object.triangles.len() {
         if region.touches(tri) {
@@ -970,7 +1062,7 @@ fn shell_level_set(
     // Where the nearest value is that far above the layer term, or that far below zero, the
     // blend cannot change the field's value (above) or its sign (below), and is skipped.
     let spread = |d: f64| (2.0 * BLEND_REACH + 1.0) * region.max_gradient * d + res;
-    let blend_faces = region.blend_faces(object, &dist.bvh);
+    let blend_faces = region.blend_faces(object, &own.bvh);
     // The field can only be positive within the blend's reach of a triangle touching the
     // region; elsewhere (most of the box: the object's inside, the far side) it answers a
     // constant negative value without any distance query.
@@ -1019,14 +1111,10 @@ fn shell_level_set(
             return -margin;
         }
         let (b0, b1) = (pr.bary[0] as f64, pr.bary[1] as f64);
-        let corners = object.corners(pr.triangle as usize);
-        let n = Nearest {
-            point: Point3::from(corners[0].coords * b0 + corners[1].coords * b1 + corners[2].coords * (1.0 - b0 - b1)),
-            triangle: pr.triangle as usize,
-            bary: [b0, b1, 1.0 - b0 - b1],
-            distance: pr.distance as f64,
-            feature: crate::mesh::bvh::Feature::Face,
-        };
+        let corners = shared.corners(pr.triangle as usize);
+        let point = Point3::from(corners[0].coords * b0 + corners[1].coords * b1 + corners[2].coords * (1.0 - b0 - b1));
+        let (triangle, bary) = own.locate(prepared.parent[pr.triangle as usize] as usize, &point);
+        let n = Nearest { point, triangle, bary, distance: pr.distance as f64, feature: crate::mesh::bvh::Feature::Face };
         count(2);
         let g = region.at(n.triangle, &n.bary);
         let spread = spread(n.distance);
@@ -1196,5 +1284,36 @@ mod tests {
         // Far inside counts as untouched too (nothing cuts there).
         let core = fine(cuboid(&p(4.0, 4.0, 4.0), &p(6.0, 6.0, 6.0)));
         assert_eq!(untouched_faces(&dist, &core, 1.35).triangles.len(), core.triangles.len());
+    }
+
+    #[test]
+    fn a_shell_s_solid_does_not_depend_on_the_other_shells_sharing_its_target() {
+        // Two overlapping patches on one sphere: the lower cap, and a side patch whose border
+        // crosses the cap's. Prepared for the cap alone, the target is split near the cap's
+        // border only; prepared for both, near both borders. The cap's region lives on its own
+        // refinement either way, so the level set is the same surface.
+        let sphere = Solid::sphere(12.0, 40).unwrap().to_mesh();
+        let cap: Vec<usize> = (0..sphere.triangles.len()).filter(|&t| sphere.barycentre(t).z < -3.0).collect();
+        let side: Vec<usize> = (0..sphere.triangles.len()).filter(|&t| sphere.barycentre(t).x > 2.0).collect();
+        let opts = ShellSolidOptions { decimate: None, ..Default::default() };
+        let alone = PreparedTarget::new(&sphere, None, &[&cap], &opts);
+        let shared = PreparedTarget::new(&sphere, None, &[&cap, &side], &opts);
+        assert!(shared.surface.triangles.len() > alone.surface.triangles.len() + 100, "the side's border is refined too");
+        let a = solidify_on(&alone, &cap, &opts, &|_| {}, None).unwrap().mesh;
+        let b = solidify_on(&shared, &cap, &opts, &|_| {}, None).unwrap().mesh;
+        let (va, vb) = (a.volume(), b.volume());
+        assert!(va > 100.0 && ((va - vb) / va).abs() < 1e-6, "volumes {va} and {vb}");
+        let (na, nb) = (a.triangles.len() as f64, b.triangles.len() as f64);
+        assert!(((na - nb) / na).abs() < 2e-3, "triangles {na} and {nb}");
+        // A point of the shared refinement is found in the piece of the own one that holds it.
+        let own = shared.own_surface(&cap, &opts);
+        for t in (0..shared.surface.triangles.len()).step_by(37) {
+            let x = shared.surface.barycentre(t);
+            let (piece, bary) = own.locate(shared.parent[t] as usize, &x);
+            assert_eq!(own.mesh.triangles.len(), alone.surface.triangles.len());
+            let c = own.mesh.corners(piece);
+            let back = Point3::from(c[0].coords * bary[0] + c[1].coords * bary[1] + c[2].coords * bary[2]);
+            assert!((back - x).norm() < 1e-9 && bary.iter().all(|&b| b > -1e-9), "{t}: {bary:?}");
+        }
     }
 }

@@ -748,6 +748,7 @@ fn box_contains(b: &Aabb, p: &P3) -> bool {
 
 /// The closest point of triangle `t` to `p`, its barycentric coordinates and feature
 /// (region classification after Ericson, "Real-Time Collision Detection", 5.1.5).
+#[inline]
 pub fn closest_on_triangle(p: &P3, t: &[P3; 3]) -> (P3, [f64; 3], Feature) {
     let (a, b, c) = (t[0], t[1], t[2]);
     let ab = b - a;
