@@ -10,7 +10,8 @@
 //! surface, and the centre and edge midpoints of every decimated triangle against its surface
 //! (two-sided, sampled Hausdorff distance). Where the level-set mesh held zero-volume folded
 //! spikes that are removed before decimating, their tips are not compared (they hold no
-//! material), and a decimated triangle may lie on the repaired surface instead. Where the deviation exceeds the limit at a few
+//! material), and the decimated triangles are measured against the repaired surface (the same
+//! material; needles shorter than 2.5 um collapsed). Where the deviation exceeds the limit at a few
 //! places, the level-set vertex nearest to each is locked and the simplification rerun (then,
 //! where that is not enough, the level-set vertices in a ball around it, wider each round);
 //! where it does all over, the bound is tightened. A result that is not watertight, oriented and manifold, or
@@ -121,29 +122,31 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
     let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
     // The level-set mesh itself may hold zero-volume folded spikes (root-found vertices that
     // crossed, sheets parted by `unpinch`): those are removed first, and the needles left where
-    // they stood collapsed, so that the decimation starts from a surface without them. The
-    // deviation is still measured against the level-set mesh as given, except at the spikes'
-    // tips (within 2 um of the repaired surface on the mug shells, up to 1 mm on the boot's).
-    // Each tree of a fine mesh and its self-intersection test is made once: they are the
-    // largest things a decimation holds (about 200 bytes per triangle each).
+    // they stood collapsed, so that the decimation starts from a surface without them. Every
+    // vertex of the level-set mesh as given is measured against the decimated surface, except
+    // the spikes' tips (within 2 um of the repaired surface on the mug shells, up to 1 mm on the
+    // boot's); the decimated triangles are measured against the repaired surface, which holds
+    // the same material.
+    // Only one fine tree is held at a time: they are the largest things a decimation holds
+    // (about 200 bytes per triangle), and two shells are decimated at once.
     let prologue = std::time::Instant::now();
     let input_tree = TriangleBvh::new(input);
     let input_crossing = input_tree.self_intersecting();
     let before = input_crossing.iter().filter(|&&x| x).count();
-    let repaired: Option<(Mesh, TriangleBvh)> = (before > 0).then(|| {
+    let (repaired, tree): (Option<Mesh>, TriangleBvh) = if before == 0 {
+        (None, input_tree)
+    } else {
+        drop(input_tree);
         let (m, spikes) = crate::mesh::clean::remove_folded_spikes(input, &input_crossing);
         let (m, collapsed) = crate::mesh::clean::collapse_short_edges(&m, NEEDLE_EDGE_MM);
-        let tree = TriangleBvh::new(&m);
         if trace {
             eprintln!("[decimate] level-set mesh: {before} self-intersecting triangles; {spikes} folded spikes removed, {collapsed} needle edges collapsed");
         }
-        (m, tree)
-    });
-    // The mesh decimated, its tree, and the tree of the mesh the deviation is measured against.
-    let (mesh, tree, reference) = match &repaired {
-        Some((m, t)) => (m, t, &input_tree),
-        None => (input, &input_tree, &input_tree),
+        let tree = TriangleBvh::new(&m);
+        (Some(m), tree)
     };
+    // The mesh decimated (the level-set mesh, repaired) and its tree.
+    let (mesh, tree) = (repaired.as_ref().unwrap_or(input), &tree);
     // Positions relative to the box centre, so f32 keeps about 1e-5 mm on objects of a metre.
     let centre = mesh.bbox().center();
     let positions: Vec<[f32; 3]> =
@@ -226,14 +229,14 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             continue;
         }
         let mut coarse_tree = TriangleBvh::new(&candidate);
-        let mut m = measure(input, reference, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
+        let mut m = measure(input, tree, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
         // Thin triangles standing across the surface (three corners nearly on one line, left
         // by collapses along a straight row of level-set vertices) are flipped away: that keeps
         // the surface where it was, so only what is left is locked.
         let flipped = flip_thin(&mut candidate, &m.tilted);
         if flipped > 0 {
             coarse_tree = TriangleBvh::new(&candidate);
-            m = measure(input, reference, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
+            m = measure(input, tree, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
             if trace {
                 eprintln!("[decimate] {flipped} thin tilted triangles flipped");
             }

@@ -1074,7 +1074,7 @@ fn shell_level_set(
     let active = ActiveCells::around(touching, &bounds, BLEND_REACH * reach + res, (0.5 * reach).max(2.0 * res));
     use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
     let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
-    let counts: [AtomicU64; 6] = Default::default();
+    let counts: [AtomicU64; 7] = Default::default();
     let count = |k: usize| {
         if trace {
             counts[k].fetch_add(1, Relaxed);
@@ -1105,7 +1105,10 @@ fn shell_level_set(
                 count(5);
                 probe(&lattice_point)
             }),
-            None => probe(&p),
+            None => {
+                count(6);
+                probe(&p)
+            }
         };
         if pr.triangle == u32::MAX {
             return -margin;
@@ -1140,8 +1143,8 @@ fn shell_level_set(
     if trace {
         let c: Vec<u64> = counts.iter().map(|c| c.load(Relaxed)).collect();
         eprintln!(
-            "[thicken] field calls {} / active {} / near target {} / near patch {} / blended {} / new lattice probes {}",
-            c[0], c[1], c[2], c[3], c[4], c[5]
+            "[thicken] field calls {} / active {} / near target {} / near patch {} / blended {} / new lattice probes {} / off the lattice {}",
+            c[0], c[1], c[2], c[3], c[4], c[5], c[6]
         );
     }
     Ok(solid?)
