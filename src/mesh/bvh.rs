@@ -239,7 +239,9 @@ impl TriangleBvh {
         let n = b.tris.len();
         let diag = (b.bbox().max - b.bbox().min).norm().max(1e-9);
         let eps = 1e-6 * diag;
+        use rayon::prelude::*;
         let bad: Vec<bool> = (0..n)
+            .into_par_iter()
             .map(|t| {
                 let tri = *b.tri(t);
                 let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
