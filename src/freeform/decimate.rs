@@ -229,14 +229,14 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             continue;
         }
         let mut coarse_tree = TriangleBvh::new(&candidate);
-        let mut m = measure(input, tree, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
+        let mut m = measure(input, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
         // Thin triangles standing across the surface (three corners nearly on one line, left
         // by collapses along a straight row of level-set vertices) are flipped away: that keeps
         // the surface where it was, so only what is left is locked.
         let flipped = flip_thin(&mut candidate, &m.tilted);
         if flipped > 0 {
             coarse_tree = TriangleBvh::new(&candidate);
-            m = measure(input, tree, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
+            m = measure(input, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
             if trace {
                 eprintln!("[decimate] {flipped} thin tilted triangles flipped");
             }
@@ -577,7 +577,7 @@ fn compact(mesh: &Mesh, indices: &[u32]) -> (Mesh, Vec<u32>) {
 /// to the coarse surface, and every coarse triangle's centre and edge midpoints to the fine one.
 pub fn deviation(fine: &Mesh, fine_tree: &TriangleBvh, coarse: &Mesh) -> f64 {
     let ids: Vec<u32> = (0..coarse.vertices.len() as u32).collect();
-    measure(fine, fine_tree, fine_tree, coarse, &ids, &TriangleBvh::new(coarse), f64::INFINITY, &[], &mut MeasureMemo::default()).deviation
+    measure(fine, fine_tree, coarse, &ids, &TriangleBvh::new(coarse), f64::INFINITY, &[], &mut MeasureMemo::default()).deviation
 }
 
 /// What [`measure`] found.
@@ -612,9 +612,10 @@ struct MeasureMemo {
 /// A triangle id no candidate has.
 const NO_TRIANGLE: [u32; 3] = [u32::MAX; 3];
 
-/// [`deviation`] of `coarse` (with its tree) from `reference` (with its tree), where it exceeds
-/// `limit`, and the tilt of each coarse triangle against the surface of `surface_tree` (the
-/// reference without its folded spikes, whose normals say nothing about the surface).
+/// [`deviation`] of `coarse` (with its tree) from `reference` (the level-set mesh: its vertices
+/// to the coarse surface) and from the surface of `surface_tree` (the reference without its
+/// folded spikes, whose normals say nothing about the surface: the coarse triangles' samples),
+/// where it exceeds `limit`, and the tilt of each coarse triangle against that surface.
 /// `coarse_ids` gives each coarse vertex a stable id; `memo` carries what earlier calls of the
 /// same decimation measured. Reuse is exact, not an estimate: a triangle's gap and tilt depend
 /// only on its corners; a reference vertex whose nearest triangle on the previous candidate is
@@ -624,7 +625,6 @@ const NO_TRIANGLE: [u32; 3] = [u32::MAX; 3];
 #[allow(clippy::too_many_arguments)]
 fn measure(
     reference: &Mesh,
-    reference_tree: &TriangleBvh,
     surface_tree: &TriangleBvh,
     coarse: &Mesh,
     coarse_ids: &[u32],
@@ -670,8 +670,7 @@ fn measure(
             nearest_key(coarse_tree, None, p, f64::INFINITY).unwrap_or((f64::INFINITY, NO_TRIANGLE))
         })
         .collect();
-    let same = std::ptr::eq(reference_tree, surface_tree);
-    let far = |tree: &TriangleBvh, p: &Point3<f64>| tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
+    let far = |p: &Point3<f64>| surface_tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
     let per_triangle: Vec<(f64, bool)> = (0..coarse.triangles.len())
         .into_par_iter()
         .map(|t| {
@@ -681,15 +680,11 @@ fn measure(
             let [p, q, r] = coarse.corners(t);
             let centre = Point3::from((p.coords + q.coords + r.coords) / 3.0);
             let samples = [nalgebra::center(&p, &q), nalgebra::center(&q, &r), nalgebra::center(&r, &p)];
-            // Against the level-set mesh, or where the repair changed it (spikes removed, needles
-            // collapsed), against the repaired surface: whichever is nearer.
-            let dist = |p: &Point3<f64>| if same { far(reference_tree, p) } else { far(reference_tree, p).min(far(surface_tree, p)) };
-            let gap = samples.iter().map(dist).fold(0.0, f64::max);
-            let gap = if same { gap } else { gap.max(dist(&centre)) };
+            let gap = samples.iter().map(far).fold(0.0, f64::max);
             match surface_tree.nearest(&centre, f64::INFINITY) {
                 Some(n) => {
                     let normal = surface_tree.pseudo_normal(&n).try_normalize(1e-300).unwrap_or_else(nalgebra::Vector3::zeros);
-                    let gap = if same { gap.max(n.distance) } else { gap };
+                    let gap = gap.max(n.distance);
                     (gap, !(coarse.normal(t).dot(&normal) >= MAX_TILT_COS))
                 }
                 None => (f64::INFINITY, true),
@@ -735,7 +730,7 @@ mod tests {
     fn tilted(fine: &Mesh, coarse: &Mesh) -> usize {
         let tree = TriangleBvh::new(fine);
         let ids: Vec<u32> = (0..coarse.vertices.len() as u32).collect();
-        let m = measure(fine, &tree, &tree, coarse, &ids, &TriangleBvh::new(coarse), f64::INFINITY, &[], &mut MeasureMemo::default());
+        let m = measure(fine, &tree, coarse, &ids, &TriangleBvh::new(coarse), f64::INFINITY, &[], &mut MeasureMemo::default());
         m.tilted.iter().filter(|&&x| x).count()
     }
 
@@ -827,8 +822,8 @@ mod tests {
             }
             previous = keys;
             let coarse_tree = TriangleBvh::new(&coarse);
-            let reused = measure(&fine, &tree, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut memo);
-            let fresh = measure(&fine, &tree, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut MeasureMemo::default());
+            let reused = measure(&fine, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut memo);
+            let fresh = measure(&fine, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut MeasureMemo::default());
             assert!(!fresh.far_vertices.is_empty() && fresh.deviation > 0.01, "the limit is met everywhere: nothing to compare");
             assert_eq!(reused, fresh, "round {round}");
         }
