@@ -261,6 +261,15 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
         let lock_ball = |lock: &mut [bool], c: &Point3<f64>, r: f64| {
             tree.for_each_within(c, r, |u, _, _| mesh.triangles[u].iter().for_each(|&v| lock[v as usize] = true));
         };
+        // A defect (a triangle tilted over, crossing or too close): its corners, and the fine
+        // vertices in a ball of `grow` times its size.
+        let lock_defect = |lock: &mut [bool], t: usize, grow: f64| {
+            for &v in &candidate.triangles[t] {
+                lock[used[v as usize] as usize] = true;
+            }
+            let (c, r) = radius(t);
+            lock_ball(lock, &c, grow * r);
+        };
         // The fine vertex nearest to `p`: the corner nearest to it of the fine triangle nearest to it.
         let lock_nearest_vertex = |lock: &mut [bool], p: &Point3<f64>| {
             if let Some(n) = tree.nearest(p, f64::INFINITY) {
@@ -288,11 +297,7 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             // Triangles tilted over (measured with the deviation, so known already) are locked
             // as the first defect round would lock them: the rerun mends both at once.
             for t in (0..candidate.triangles.len()).filter(|&t| m.tilted[t]) {
-                let (c, r) = radius(t);
-                for &v in &candidate.triangles[t] {
-                    lock[used[v as usize] as usize] = true;
-                }
-                lock_ball(&mut lock, &c, 0.5 * r);
+                lock_defect(&mut lock, t, 0.5);
             }
             if round == 0 {
                 for &t in &far_triangles {
@@ -387,11 +392,7 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
         let grow = 0.5 + 0.5 * defect_rounds as f64;
         defect_rounds += 1;
         for t in defects {
-            let (c, r) = radius(t);
-            for &v in &candidate.triangles[t] {
-                lock[used[v as usize] as usize] = true;
-            }
-            lock_ball(&mut lock, &c, grow * r);
+            lock_defect(&mut lock, t, grow);
         }
     }
     match best {

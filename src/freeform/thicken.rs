@@ -21,7 +21,7 @@
 //! Far from the object (beyond the layer plus two grid cells) the field is a constant negative
 //! value, so those grid points cost one pruned BVH descent each.
 
-use crate::mesh::bvh::{Nearest, TriangleBvh};
+use crate::mesh::bvh::{closest_on_triangle, Nearest, TriangleBvh};
 use super::decimate::{decimate_clear_of, DecimateOptions};
 use super::distance::{ActiveCells, TargetDistance};
 use super::keepout;
@@ -585,13 +585,7 @@ impl<'a> PreparedTarget<'a> {
     fn new(target: &'a Mesh, swept: Option<(&'a Mesh, Vector3<f64>)>, shells: &[&[usize]], opts: &ShellSolidOptions) -> Self {
         let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
         let t0 = std::time::Instant::now();
-        let (surface, parent) = if opts.smoothing > 0.0 {
-            let edge = (0.5 * opts.smoothing).max(opts.resolution_mm);
-            let r = refine_near_boundaries(target, shells, edge, 2.0 * opts.smoothing + edge, MAX_REFINED_TRIANGLES);
-            (r.mesh, r.parent)
-        } else {
-            (target.clone(), (0..target.triangles.len() as u32).collect())
-        };
+        let (surface, parent) = refine_for_region(target, shells, opts);
         let dist = match swept {
             None => TargetDistance::closed(&surface),
             Some((obj, d)) => TargetDistance::swept(&surface, obj, &d, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.resolution_mm),
@@ -646,13 +640,7 @@ impl<'a> PreparedTarget<'a> {
     /// The target refined near the border of `shell` (source triangles) alone, for that
     /// shell's region (see [`OwnSurface`]).
     fn own_surface(&self, shell: &[usize], opts: &ShellSolidOptions) -> OwnSurface {
-        let (mesh, parent) = if opts.smoothing > 0.0 {
-            let edge = (0.5 * opts.smoothing).max(opts.resolution_mm);
-            let r = refine_near_boundaries(self.source, &[shell], edge, 2.0 * opts.smoothing + edge, MAX_REFINED_TRIANGLES);
-            (r.mesh, r.parent)
-        } else {
-            (self.source.clone(), (0..self.source.triangles.len() as u32).collect())
-        };
+        let (mesh, parent) = refine_for_region(self.source, &[shell], opts);
         let mut start = vec![0u32; self.source.triangles.len() + 1];
         for &p in &parent {
             start[p as usize + 1] += 1;
@@ -692,47 +680,35 @@ struct OwnSurface {
 
 impl OwnSurface {
     /// The piece of source triangle `parent` that holds `x` (a point of that source triangle)
-    /// and `x`'s barycentric coordinates in it: the piece where the smallest coordinate is
-    /// largest (all of them non-negative inside it, up to rounding).
+    /// and `x`'s barycentric coordinates in it: the piece nearest to `x` (at distance zero, up
+    /// to rounding).
     fn locate(&self, parent: usize, x: &Point3<f64>) -> (usize, [f64; 3]) {
-        let mut best = (usize::MAX, [0.0; 3], f64::NEG_INFINITY);
+        let mut best = (0, [1.0, 0.0, 0.0], f64::INFINITY);
         for &t in &self.pieces[self.start[parent] as usize..self.start[parent + 1] as usize] {
-            let t = t as usize;
-            if let Some(b) = barycentric(&self.mesh.corners(t), x) {
-                let worst = b[0].min(b[1]).min(b[2]);
-                if worst > best.2 {
-                    best = (t, b, worst);
-                }
-                if worst >= 0.0 {
-                    break;
-                }
+            let (q, bary, _) = closest_on_triangle(x, &self.mesh.corners(t as usize));
+            let d2 = (q - x).norm_squared();
+            if d2 < best.2 {
+                best = (t as usize, bary, d2);
             }
-        }
-        if best.0 == usize::MAX {
-            // Every piece degenerate (cannot happen for a source triangle with area): the
-            // nearest piece anywhere.
-            return match self.bvh.nearest(x, f64::INFINITY) {
-                Some(n) => (n.triangle, n.bary),
-                None => (0, [1.0, 0.0, 0.0]),
-            };
+            if d2 == 0.0 {
+                break;
+            }
         }
         (best.0, best.1)
     }
 }
 
-/// Barycentric coordinates of the projection of `x` onto the plane of triangle `c`, or `None`
-/// for a degenerate triangle.
-fn barycentric(c: &[Point3<f64>; 3], x: &Point3<f64>) -> Option<[f64; 3]> {
-    let (e0, e1, v) = (c[1] - c[0], c[2] - c[0], x - c[0]);
-    let (d00, d01, d11) = (e0.dot(&e0), e0.dot(&e1), e1.dot(&e1));
-    let (d20, d21) = (v.dot(&e0), v.dot(&e1));
-    let denom = d00 * d11 - d01 * d01;
-    if !(denom > 1e-18 * d00.max(d11).powi(2)) {
-        return None;
+/// The target split near the borders of `shells` for the region's smoothing (edges of half
+/// the smoothing radius, at least the grid spacing, within twice that radius of a border),
+/// with each piece's source triangle; the target itself without smoothing.
+fn refine_for_region(target: &Mesh, shells: &[&[usize]], opts: &ShellSolidOptions) -> (Mesh, Vec<u32>) {
+    if opts.smoothing > 0.0 {
+        let edge = (0.5 * opts.smoothing).max(opts.resolution_mm);
+        let r = refine_near_boundaries(target, shells, edge, 2.0 * opts.smoothing + edge, MAX_REFINED_TRIANGLES);
+        (r.mesh, r.parent)
+    } else {
+        (target.clone(), (0..target.triangles.len() as u32).collect())
     }
-    let b1 = (d11 * d20 - d01 * d21) / denom;
-    let b2 = (d00 * d21 - d01 * d20) / denom;
-    Some([1.0 - b1 - b2, b1, b2])
 }
 
 fn same_target(a: &super::ShellCandidate, b: &super::ShellCandidate) -> bool {
@@ -1310,10 +1286,10 @@ mod tests {
         assert!(((na - nb) / na).abs() < 2e-3, "triangles {na} and {nb}");
         // A point of the shared refinement is found in the piece of the own one that holds it.
         let own = shared.own_surface(&cap, &opts);
+        assert_eq!(own.mesh.triangles.len(), alone.surface.triangles.len());
         for t in (0..shared.surface.triangles.len()).step_by(37) {
             let x = shared.surface.barycentre(t);
             let (piece, bary) = own.locate(shared.parent[t] as usize, &x);
-            assert_eq!(own.mesh.triangles.len(), alone.surface.triangles.len());
             let c = own.mesh.corners(piece);
             let back = Point3::from(c[0].coords * bary[0] + c[1].coords * bary[1] + c[2].coords * bary[2]);
             assert!((back - x).norm() < 1e-9 && bary.iter().all(|&b| b > -1e-9), "{t}: {bary:?}");
