@@ -680,8 +680,9 @@ struct OwnSurface {
 
 impl OwnSurface {
     /// The piece of source triangle `parent` that holds `x` (a point of that source triangle)
-    /// and `x`'s barycentric coordinates in it: the piece nearest to `x` (at distance zero, up
-    /// to rounding).
+    /// and `x`'s barycentric coordinates in it: the first piece within [`ON_PIECE_MM`] of `x`
+    /// (the pieces lie in their source triangle's plane, so the one holding `x` is at distance
+    /// zero up to rounding), else the nearest.
     fn locate(&self, parent: usize, x: &Point3<f64>) -> (usize, [f64; 3]) {
         let mut best = (0, [1.0, 0.0, 0.0], f64::INFINITY);
         for &t in &self.pieces[self.start[parent] as usize..self.start[parent + 1] as usize] {
@@ -690,13 +691,19 @@ impl OwnSurface {
             if d2 < best.2 {
                 best = (t as usize, bary, d2);
             }
-            if d2 == 0.0 {
+            // Without this stop every piece was tried (exact zero is rare in floating point):
+            // the mug job ran twice as long.
+            if d2 <= ON_PIECE_MM * ON_PIECE_MM {
                 break;
             }
         }
         (best.0, best.1)
     }
 }
+
+/// How near a piece of a source triangle a point of that triangle must be to lie on it, mm
+/// (splitting leaves the pieces' corners within about 1e-13 mm of the source plane).
+const ON_PIECE_MM: f64 = 1e-9;
 
 /// The target split near the borders of `shells` for the region's smoothing (edges of half
 /// the smoothing radius, at least the grid spacing, within twice that radius of a border),
