@@ -692,7 +692,7 @@ impl OwnSurface {
                 best = (t as usize, bary, d2);
             }
             // Without this stop every piece was tried (exact zero is rare in floating point):
-            // the mug job ran twice as long.
+            // mug shell 0 took 32.3 s instead of 28.6 s.
             if d2 <= ON_PIECE_MM * ON_PIECE_MM {
                 break;
             }
