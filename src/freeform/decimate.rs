@@ -167,16 +167,13 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
     if trace {
         eprintln!("[decimate] fine trees and checks made in {:.0} ms", prologue.elapsed().as_secs_f64() * 1e3);
     }
-    let fine_keep_out = std::sync::OnceLock::new();
-    // Where the mesh decimated crosses itself: nowhere when it is the level-set mesh as given
-    // (it had no crossing, or it would have been repaired).
-    let fine_crossing = std::sync::OnceLock::new();
-    if repaired.is_none() {
-        let _ = fine_crossing.set(input_crossing);
-    } else if trace {
-        let left = fine_crossing.get_or_init(|| tree.self_intersecting()).iter().filter(|&&x| x).count();
-        eprintln!("[decimate] {left} self-intersecting triangles left after the repair");
-    }
+    // Where the mesh decimated comes too close to the object, and where it crosses itself:
+    // found only near the decimated triangles a check flags (a full check of the fine mesh
+    // took 1.5-3 s per mug shell, for the few hundred triangles compared). It crosses itself
+    // nowhere when it is the level-set mesh as given (it would have been repaired).
+    let mut fine_close = FineFlags::unknown(mesh.triangles.len());
+    let mut fine_crossing = if repaired.is_none() { FineFlags::known(&input_crossing) } else { FineFlags::unknown(mesh.triangles.len()) };
+    drop(input_crossing);
     let (weld, _) = mesh.position_ids();
     let mut ring: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
     for t in &mesh.triangles {
@@ -328,30 +325,40 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
         let defects_start = std::time::Instant::now();
         let crossing = coarse_tree.self_intersecting();
         let close = keep_out(&candidate, &coarse_tree);
-        // Where the fine mesh is too close as well, the caller cuts the object's neighbourhood
-        // out; only what the decimation made worse is redone here.
-        let fine_close: &[bool] = if close.iter().any(|&x| x) { fine_keep_out.get_or_init(|| keep_out(mesh, tree)) } else { &[] };
-        // Flags of `candidate`'s triangles that `fine_flags` does not have anywhere near them.
-        let not_inherited = |flags: &[bool], fine_flags: &[bool]| -> Vec<bool> {
+        // The fine triangles near each flagged one of `candidate` (within its size of its centre).
+        // (`None` for a triangle not flagged.)
+        let near_flagged = |flags: &[bool]| -> Vec<Option<Vec<usize>>> {
             (0..candidate.triangles.len())
                 .into_par_iter()
                 .map(|t| {
-                    if !flags.get(t).copied().unwrap_or(false) {
-                        return false;
-                    }
-                    let (c, r) = radius(t);
-                    let mut near = false;
-                    tree.for_each_within(&c, r, |u, _, _| near |= fine_flags.get(u).copied().unwrap_or(false));
-                    !near
+                    flags[t].then(|| {
+                        let mut near = Vec::new();
+                        let (c, r) = radius(t);
+                        tree.for_each_within(&c, r, |u, _, _| near.push(u));
+                        near
+                    })
                 })
                 .collect()
         };
-        let new_close = not_inherited(&close, fine_close);
+        // Flags of `candidate`'s triangles that the fine mesh's do not have anywhere near them.
+        let not_inherited = |near: &[Option<Vec<usize>>], fine: &FineFlags| -> Vec<bool> {
+            near.iter().map(|n| n.as_ref().is_some_and(|n| !n.iter().any(|&u| fine.get(u)))).collect()
+        };
+        // Where the fine mesh is too close as well, the caller cuts the object's neighbourhood
+        // out; only what the decimation made worse is redone here. The caller's flags depend
+        // on each triangle alone, so they are asked for the fine triangles wanted only.
+        let near_close = near_flagged(&close);
+        fine_close.fill(&near_close, |wanted| {
+            let (piece, _) = compact(mesh, &wanted.iter().flat_map(|&u| mesh.triangles[u]).collect::<Vec<u32>>());
+            keep_out(&piece, &TriangleBvh::new(&piece))
+        });
+        let new_close = not_inherited(&near_close, &fine_close);
         // Likewise crossings the (repaired) level-set mesh already has where they are: locks
         // cannot undo them (the boot's shells keep ~500 after the repair), and keeping the
         // grid mesh for them would print the same crossings at eight times the size.
-        let fine_crossing: &[bool] = if crossing.iter().any(|&x| x) { fine_crossing.get_or_init(|| tree.self_intersecting()) } else { &[] };
-        let new_crossing = not_inherited(&crossing, fine_crossing);
+        let near_crossing = near_flagged(&crossing);
+        fine_crossing.fill(&near_crossing, |wanted| tree.self_intersecting_among(wanted));
+        let new_crossing = not_inherited(&near_crossing, &fine_crossing);
         let defects: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| new_crossing[t] || m.tilted[t] || new_close[t]).collect();
         if trace {
             let count = |f: &[bool]| f.iter().filter(|&&x| x).count();
@@ -412,6 +419,44 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             }
             keep()
         }
+    }
+}
+
+/// Per-triangle flags of the fine mesh, computed only for the triangles asked for and kept
+/// (see [`decimate_clear_of`]'s defect checks).
+struct FineFlags {
+    /// Per triangle: `None` not computed yet.
+    flags: Vec<Option<bool>>,
+}
+
+impl FineFlags {
+    /// Nothing computed yet for `n` triangles.
+    fn unknown(n: usize) -> Self {
+        FineFlags { flags: vec![None; n] }
+    }
+
+    /// Every triangle's flag known.
+    fn known(flags: &[bool]) -> Self {
+        FineFlags { flags: flags.iter().map(|&f| Some(f)).collect() }
+    }
+
+    /// Computes the flags not known yet among `wanted` (lists of triangles) by `compute`, which
+    /// answers for a list of distinct triangles in its order.
+    fn fill(&mut self, wanted: &[Option<Vec<usize>>], compute: impl FnOnce(&[usize]) -> Vec<bool>) {
+        let mut missing: Vec<usize> = wanted.iter().flatten().flatten().copied().filter(|&u| self.flags[u].is_none()).collect();
+        missing.sort_unstable();
+        missing.dedup();
+        if missing.is_empty() {
+            return;
+        }
+        for (u, f) in missing.iter().zip(compute(&missing)) {
+            self.flags[*u] = Some(f);
+        }
+    }
+
+    /// The flag of triangle `u` (false when not computed).
+    fn get(&self, u: usize) -> bool {
+        self.flags[u].unwrap_or(false)
     }
 }
 
@@ -829,6 +874,28 @@ mod tests {
             assert_eq!(reused, fresh, "round {round}");
         }
         assert_eq!(reruns_mostly_unchanged, 3, "the reruns took the reusing path");
+    }
+
+    #[test]
+    fn fine_flags_are_computed_once_each_and_only_where_asked() {
+        let truth = |u: usize| u % 3 == 0;
+        let asked = std::cell::RefCell::new(Vec::new());
+        let compute = |wanted: &[usize]| {
+            asked.borrow_mut().extend_from_slice(wanted);
+            wanted.iter().map(|&u| truth(u)).collect()
+        };
+        let mut flags = FineFlags::unknown(20);
+        flags.fill(&[Some(vec![3, 4, 5]), None, Some(vec![5, 6])], compute);
+        assert_eq!(*asked.borrow(), vec![3, 4, 5, 6]);
+        flags.fill(&[Some(vec![6, 9, 3]), Some(vec![])], compute);
+        assert_eq!(*asked.borrow(), vec![3, 4, 5, 6, 9]);
+        for u in [3, 4, 5, 6, 9] {
+            assert_eq!(flags.get(u), truth(u), "{u}");
+        }
+        // Not asked for: not computed, read as false.
+        assert!(!flags.get(0) && !flags.get(12));
+        let known = FineFlags::known(&[false, true]);
+        assert!(!known.get(0) && known.get(1));
     }
 
     #[test]

@@ -75,8 +75,19 @@ pub(crate) fn violating_triangles(bvh: &TargetDistance, solid: &Mesh, tree: &Tri
             bvh.closest(&solid.barycentre(t), min_gap).is_some() || bvh.hits_triangle(&c)
         })
         .collect();
-    let near: Vec<usize> = bvh.boundary_vertices().into_par_iter().filter_map(|q| tree.nearest(&q, min_gap).map(|n| n.triangle)).collect();
-    for t in near {
+    // Every triangle an object vertex comes that close to, not only the nearest one: each
+    // triangle's flag then depends on that triangle alone, so flags computed on a piece of a
+    // mesh are the whole mesh's there (the decimation asks for a few of a fine mesh's).
+    let near: Vec<Vec<usize>> = bvh
+        .boundary_vertices()
+        .into_par_iter()
+        .map(|q| {
+            let mut within = Vec::new();
+            tree.for_each_within(&q, min_gap, |t, _, _| within.push(t));
+            within
+        })
+        .collect();
+    for t in near.into_iter().flatten() {
         flags[t] = true;
     }
     flags
@@ -230,6 +241,36 @@ mod tests {
     /// A 10 mm cube from the origin.
     fn cube() -> TriangleBvh {
         TriangleBvh::new(&crate::preview::primitives::cuboid(&p(0.0, 0.0, 0.0), &p(10.0, 10.0, 10.0)))
+    }
+
+    #[test]
+    fn a_piece_of_a_mesh_gets_the_keep_out_flags_the_whole_mesh_has_there() {
+        // A slab resting 0.05 mm into a 10 mm cube's top, in 1 mm pieces: some inside the cube,
+        // some beside its top edges and corners, most far off.
+        let object = crate::preview::primitives::cuboid(&p(0.0, 0.0, 0.0), &p(10.0, 10.0, 10.0));
+        let slab = crate::preview::primitives::cuboid(&p(-1.0, -1.0, 9.95), &p(11.0, 11.0, 12.0));
+        let all: Vec<usize> = (0..slab.triangles.len()).collect();
+        let slab = crate::freeform::refine::refine_near_boundaries(&slab, &[&all[..4]], 0.7, 100.0, 1_000_000).mesh;
+        let dist = TargetDistance::closed(&object);
+        let whole = violating_triangles(&dist, &slab, &TriangleBvh::new(&slab), 0.1);
+        let flagged = whole.iter().filter(|&&x| x).count();
+        assert!(flagged > 20 && flagged * 2 < whole.len(), "{flagged} of {}", whole.len());
+        // Every third triangle, on its own.
+        let kept: Vec<usize> = (0..slab.triangles.len()).step_by(3).collect();
+        let piece = Mesh::new(slab.vertices.clone(), kept.iter().map(|&t| slab.triangles[t]).collect());
+        let part = violating_triangles(&dist, &piece, &TriangleBvh::new(&piece), 0.1);
+        let expected: Vec<bool> = kept.iter().map(|&t| whole[t]).collect();
+        assert_eq!(part, expected);
+        // Two big triangles whose common edge passes 0.04 mm over the cube's corner (0, 0, 10),
+        // their corners and centres far off: each is flagged for the corner, whole or alone.
+        let h = |x: f64, y: f64| p(x, y, 10.05 + 0.5 * (x + y));
+        let sheet = Mesh::new(vec![h(-20.0, -20.0), h(20.0, -20.0), h(20.0, 20.0), h(-20.0, 20.0)], vec![[0, 1, 2], [0, 2, 3]]);
+        let flags = |m: &Mesh| violating_triangles(&dist, m, &TriangleBvh::new(m), 0.1);
+        assert_eq!(flags(&sheet), vec![true, true]);
+        for t in 0..2 {
+            let alone = Mesh::new(sheet.vertices.clone(), vec![sheet.triangles[t]]);
+            assert_eq!(flags(&alone), vec![true], "triangle {t} alone");
+        }
     }
 
     #[test]

@@ -809,6 +809,25 @@ impl LatticeCache {
         self.cells.get(odd as usize * self.dims[0] * self.dims[1] * self.dims[2] + idx).map(|c| (c, exact))
     }
 
+    /// The nearest target triangle already found for a corner point of the lattice next to
+    /// `p` (the one `p` rounds to, or one step from it along an axis), if any: a hint that lets
+    /// the distance query at `p` skip most of the tree (the answer does not depend on it).
+    fn known_triangle_near(&self, p: &Point3<f64>) -> Option<usize> {
+        let base: [i64; 3] = [0, 1, 2].map(|k| (p[k] / self.spacing).round() as i64 - self.lo[k]);
+        let steps = [[0, 0, 0], [0, 0, -1], [0, -1, 0], [-1, 0, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0]];
+        steps.iter().find_map(|d| {
+            let mut idx = 0usize;
+            for k in 0..3 {
+                let i = base[k] + d[k];
+                if i < 0 || i as usize >= self.dims[k] {
+                    return None;
+                }
+                idx = idx * self.dims[k] + i as usize;
+            }
+            self.cells[idx].get().filter(|pr| pr.triangle != u32::MAX).map(|pr| pr.triangle as usize)
+        })
+    }
+
     /// Snaps `bounds` outwards onto the lattice, so a level set over them samples its points.
     fn snap(&self, bounds: &Aabb) -> Aabb {
         let h = self.spacing;
@@ -1073,7 +1092,8 @@ fn shell_level_set(
         // The target's nearest point within reach, its side and the boundary distance: shared
         // by every shell on this target (candidate-independent), so cached on the lattice.
         let probe = |p: &Point3<f64>| -> Probe {
-            match dist.bvh.nearest(p, reach) {
+            let hint = cache.and_then(|c| c.known_triangle_near(p));
+            match dist.bvh.nearest_hinted(p, reach, hint) {
                 None => Probe { triangle: u32::MAX, bary: [0.0; 2], distance: 0.0, phi: 0.0 },
                 Some(n) => Probe {
                     triangle: n.triangle as u32,

@@ -275,25 +275,64 @@ impl TriangleBvh {
     /// self-intersection.
     pub fn self_intersecting(&self) -> Vec<bool> {
         use rayon::prelude::*;
-        let diag = (self.bbox().max - self.bbox().min).norm().max(1e-9);
-        let eps = 1e-6 * diag;
-        (0..self.tris.len())
+        let eps = self.meeting_eps();
+        // Each pair is tested once, from its lower-numbered triangle (a triangle meeting `t`
+        // touches it within `t`'s bounding sphere, so the search from `t` finds it), and a
+        // meeting flags both.
+        let met: Vec<(u32, u32)> = (0..self.tris.len())
             .into_par_iter()
-            .map(|t| self.face_normals[t].norm_squared() == 0.0 || self.meets_another(t, true, eps))
-            .collect()
+            .flat_map_iter(|t| {
+                let mut found = Vec::new();
+                self.for_each_met(t, true, eps, true, |u| {
+                    found.push((t as u32, u as u32));
+                    false
+                });
+                found
+            })
+            .collect();
+        let mut flags: Vec<bool> = self.face_normals.iter().map(|n| n.norm_squared() == 0.0).collect();
+        for (t, u) in met {
+            flags[t as usize] = true;
+            flags[u as usize] = true;
+        }
+        flags
+    }
+
+    /// The distance within which [`Self::self_intersecting`] counts triangles as meeting, mm.
+    fn meeting_eps(&self) -> f64 {
+        1e-6 * (self.bbox().max - self.bbox().min).norm().max(1e-9)
+    }
+
+    /// [`Self::self_intersecting`]'s flag of each of `triangles` (mesh indices), in their order:
+    /// the same answer per triangle, for a caller that needs only a few of a large mesh's.
+    pub fn self_intersecting_among(&self, triangles: &[usize]) -> Vec<bool> {
+        use rayon::prelude::*;
+        let eps = self.meeting_eps();
+        triangles.par_iter().map(|&t| self.face_normals[t].norm_squared() == 0.0 || self.meets_another(t, true, eps)).collect()
     }
 
     /// True when triangle `t` meets another triangle (see [`Self::self_intersecting`]); with
     /// `adjacent` false only triangles without a common corner are tested.
     fn meets_another(&self, t: usize, adjacent: bool, eps: f64) -> bool {
+        let mut meets = false;
+        self.for_each_met(t, adjacent, eps, false, |_| {
+            meets = true;
+            true
+        });
+        meets
+    }
+
+    /// Calls `met(u)` for each triangle `u` that triangle `t` meets (see
+    /// [`Self::meets_another`]), only those numbered above `t` when `above`, until it returns true.
+    fn for_each_met(&self, t: usize, adjacent: bool, eps: f64, above: bool, mut met: impl FnMut(usize) -> bool) {
         let tri = self.tri(t);
         let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
         let r = tri.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
         let me = SweptTriangle::new(tri, &V3::zeros());
         let ids = &self.corner_ids[t];
-        let mut meets = false;
+        let mut done = false;
         self.for_each_within(&c, r + eps, |u, _, _| {
-            if meets || u == t {
+            if done || u == t || (above && u < t) {
                 return;
             }
             let other = &self.corner_ids[u];
@@ -306,7 +345,7 @@ impl TriangleBvh {
                 }
             }
             let shared = &shared[..nshared];
-            meets = match shared.len() {
+            let meets = match shared.len() {
                 0 => me.touches_triangle(self.tri(u)),
                 _ if !adjacent => false,
                 1 => {
@@ -324,8 +363,10 @@ impl TriangleBvh {
                 }
                 _ => true,
             };
+            if meets {
+                done = met(u);
+            }
         });
-        meets
     }
 
     /// Number of triangles [`Self::with_robust_signs`] found unreliable for the sign.
@@ -465,11 +506,28 @@ impl TriangleBvh {
 
     /// The nearest surface point within `max_distance` of `p` (`None` when none is that close).
     pub fn nearest(&self, p: &P3, max_distance: f64) -> Option<Nearest> {
+        self.nearest_hinted(p, max_distance, None)
+    }
+
+    /// [`Self::nearest`], starting from the distance to triangle `hint` (a mesh index, say the
+    /// nearest triangle of a point close by), so the search skips every subtree farther than
+    /// that: the same answer, found sooner when the hint is good. (Of triangles equally near,
+    /// the last one the descent reaches is returned, as without a hint: the subtrees skipped
+    /// hold none of them, and the hint is met again on the way.)
+    pub fn nearest_hinted(&self, p: &P3, max_distance: f64, hint: Option<usize>) -> Option<Nearest> {
         if self.nodes.is_empty() {
             return None;
         }
         let mut best_d2 = max_distance * max_distance;
         let mut best: Option<Nearest> = None;
+        if let Some(t) = hint.filter(|&t| t < self.slot.len()) {
+            let (q, bary, feature) = closest_on_triangle(p, &self.tris[self.slot[t] as usize]);
+            let dd = (q - p).norm_squared();
+            if dd <= best_d2 {
+                best_d2 = dd;
+                best = Some(Nearest { point: q, triangle: t, bary, distance: 0.0, feature });
+            }
+        }
         let mut stack: Stack<(u32, f64)> = Stack::new();
         let root_d2 = box_dist2(&self.nodes[0].bbox, p);
         if root_d2 > best_d2 {
@@ -1085,5 +1143,60 @@ mod tests {
             assert!(!by_index.is_empty());
             assert_eq!(by_index, by_slot);
         }
+    }
+
+    /// The folded cube with an octahedron pushed up through its floor: crossings, a fold, and
+    /// points equally near two or more triangles (edges, corners, the fold's twin faces).
+    fn crossing_meshes() -> Mesh {
+        let mut m = cube_with_a_folded_top();
+        let shift = nalgebra::Matrix4::new_translation(&V3::new(0.5, 0.5, -0.7));
+        m.append(&octahedron().transformed(&shift));
+        m
+    }
+
+    #[test]
+    fn a_hint_changes_how_soon_the_nearest_triangle_is_found_not_which() {
+        let m = crossing_meshes();
+        let tree = TriangleBvh::new(&m);
+        let mut ties = 0;
+        for i in 0..9 {
+            for j in 0..9 {
+                for k in 0..9 {
+                    // On a grid of quarter steps, so many points are equally near several faces.
+                    let p = P3::new(-0.5 + 0.25 * i as f64, -0.5 + 0.25 * j as f64, -0.5 + 0.25 * k as f64);
+                    let plain = tree.nearest(&p, 1.5);
+                    let close = (0..m.triangles.len()).filter(|&t| plain.as_ref().is_some_and(|n| {
+                        let (q, _, _) = closest_on_triangle(&p, tree.tri(t));
+                        (q - p).norm() == n.distance
+                    }));
+                    ties += usize::from(close.count() > 1);
+                    for hint in (0..m.triangles.len()).map(Some).chain([None, Some(m.triangles.len() + 5)]) {
+                        let hinted = tree.nearest_hinted(&p, 1.5, hint);
+                        match (&plain, &hinted) {
+                            (None, None) => {}
+                            (Some(a), Some(b)) => {
+                                assert_eq!((a.triangle, a.point, a.distance, a.bary), (b.triangle, b.point, b.distance, b.bary), "at {p:?} with hint {hint:?}");
+                            }
+                            _ => panic!("at {p:?} with hint {hint:?}: {plain:?} vs {hinted:?}"),
+                        }
+                    }
+                }
+            }
+        }
+        assert!(ties > 50, "only {ties} points with ties: the fixture tests too little");
+    }
+
+    #[test]
+    fn each_triangle_s_crossing_flag_is_the_same_asked_alone_or_with_all() {
+        let m = crossing_meshes();
+        let tree = TriangleBvh::new(&m);
+        let all = tree.self_intersecting();
+        assert!(all.iter().any(|&x| x) && !all.iter().all(|&x| x), "{all:?}");
+        let each: Vec<usize> = (0..m.triangles.len()).rev().collect();
+        let alone: Vec<bool> = tree.self_intersecting_among(&each).into_iter().rev().collect();
+        assert_eq!(all, alone);
+        // The fold alone is found too, without the octahedron.
+        let folded = TriangleBvh::new(&cube_with_a_folded_top()).self_intersecting();
+        assert!(folded.iter().any(|&x| x));
     }
 }
