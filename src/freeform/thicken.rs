@@ -575,7 +575,14 @@ pub struct PreparedTarget<'a> {
     /// The refined surface and, per refined triangle, the source triangle it lies in.
     surface: Mesh,
     parent: Vec<u32>,
+    /// Distances to the refined surface (for the checks and cuts, which name its pieces).
     dist: TargetDistance<'a>,
+    /// Distances to the source mesh itself, for the level sets' queries: the same surface
+    /// (the refinement only splits triangles in their planes), in a tenth to a twentieth of
+    /// the triangles, so each query visits fewer of them; the shell's region is then read on
+    /// its own refinement through the source triangle ([`OwnSurface::locate`]).
+    source_dist: TargetDistance<'a>,
+    /// The level sets' distance queries on the lattice, naming source triangles.
     cache: Option<LatticeCache>,
 }
 
@@ -586,10 +593,11 @@ impl<'a> PreparedTarget<'a> {
         let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
         let t0 = std::time::Instant::now();
         let (surface, parent) = refine_for_region(target, shells, opts);
-        let dist = match swept {
-            None => TargetDistance::closed(&surface),
-            Some((obj, d)) => TargetDistance::swept(&surface, obj, &d, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.resolution_mm),
+        let distance_to = |surface: &Mesh| match swept {
+            None => TargetDistance::closed(surface),
+            Some((obj, d)) => TargetDistance::swept(surface, obj, &d, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.resolution_mm),
         };
+        let (dist, source_dist) = (distance_to(&surface), distance_to(target));
         let cache = LatticeCache::new(&surface.bbox(), opts);
         if trace {
             eprintln!(
@@ -601,7 +609,7 @@ impl<'a> PreparedTarget<'a> {
                 t0.elapsed().as_secs_f64() * 1e3
             );
         }
-        PreparedTarget { source: target, sweep: swept.map(|s| s.1), surface, parent, dist, cache }
+        PreparedTarget { source: target, sweep: swept.map(|s| s.1), surface, parent, dist, source_dist, cache }
     }
 
     /// One prepared target per distinct target among `shells` (world mm) of `object`.
@@ -744,7 +752,7 @@ struct LatticeCache {
 /// A cached distance query (see [`LatticeCache`]).
 #[derive(Clone, Copy, Debug)]
 struct Probe {
-    /// Nearest target triangle within reach, or `u32::MAX` when none.
+    /// Nearest triangle of the source mesh within reach, or `u32::MAX` when none.
     triangle: u32,
     bary: [f32; 2],
     /// Distance to the nearest target point.
@@ -871,7 +879,7 @@ fn solidify_on(
     for shift in [0.0, 0.37, 0.61] {
         on_step(ThickenStep::LevelSet);
         let cache = if shift == 0.0 { prepared.cache.as_ref() } else { None };
-        let fine = shell_level_set(bvh, cache, &region, prepared, &own, opts, shift * opts.resolution_mm)?;
+        let fine = shell_level_set(cache, &region, prepared, &own, opts, shift * opts.resolution_mm)?;
         lap("level set");
         stats.fine_triangles = fine.num_tri();
         // Print resolution first: every later check and cut works on the mesh that is printed.
@@ -1025,7 +1033,6 @@ pub(crate) fn vertex_tolerance(clearance_mm: f64) -> f64 {
 
 /// Meshes the shell field (see the module docs) with manifold's level set.
 fn shell_level_set(
-    dist: &TargetDistance,
     cache: Option<&LatticeCache>,
     region: &SurfaceRegion,
     prepared: &PreparedTarget<'_>,
@@ -1037,8 +1044,8 @@ fn shell_level_set(
     let margin = 2.0 * res;
     let reach = c + t + margin;
     // The region lives on the shell's own refinement; the distance queries (and their cache)
-    // on the shared one.
-    let (object, shared) = (&own.mesh, &prepared.surface);
+    // on the source mesh, shared by every shell on this target.
+    let (object, source, dist) = (&own.mesh, prepared.source, &prepared.source_dist);
     let mut bounds = Aabb::empty();
     for tri in 0..object.triangles.len() {
         if region.touches(tri) {
@@ -1117,9 +1124,9 @@ fn shell_level_set(
             return -margin;
         }
         let (b0, b1) = (pr.bary[0] as f64, pr.bary[1] as f64);
-        let corners = shared.corners(pr.triangle as usize);
+        let corners = source.corners(pr.triangle as usize);
         let point = Point3::from(corners[0].coords * b0 + corners[1].coords * b1 + corners[2].coords * (1.0 - b0 - b1));
-        let (triangle, bary) = own.locate(prepared.parent[pr.triangle as usize] as usize, &point);
+        let (triangle, bary) = own.locate(pr.triangle as usize, &point);
         let n = Nearest { point, triangle, bary, distance: pr.distance as f64, feature: crate::mesh::bvh::Feature::Face };
         count(2);
         let g = region.at(n.triangle, &n.bary);
