@@ -225,19 +225,17 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             bound *= 0.5;
             continue;
         }
-        let mut coarse_tree = TriangleBvh::new(&candidate);
-        let mut m = measure(input, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
         // Thin triangles standing across the surface (three corners nearly on one line, left
         // by collapses along a straight row of level-set vertices) are flipped away: that keeps
-        // the surface where it was, so only what is left is locked.
-        let flipped = flip_thin(&mut candidate, &m.tilted);
-        if flipped > 0 {
-            coarse_tree = TriangleBvh::new(&candidate);
-            m = measure(input, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
-            if trace {
-                eprintln!("[decimate] {flipped} thin tilted triangles flipped");
-            }
+        // the surface where it was, so only what is left is locked. The tilt needs no tree of
+        // the candidate, so its tree is built once, after the flips.
+        let tilted: Vec<bool> = triangle_gaps(tree, &candidate, &used, &mut memo).into_iter().map(|(_, tilted)| tilted).collect();
+        let flipped = flip_thin(&mut candidate, &tilted);
+        if flipped > 0 && trace {
+            eprintln!("[decimate] {flipped} thin tilted triangles flipped");
         }
+        let coarse_tree = TriangleBvh::new(&candidate);
+        let m = measure(input, tree, &candidate, &used, &coarse_tree, limit, &spike_tips, &mut memo);
         let far_triangles: Vec<usize> = (0..candidate.triangles.len()).filter(|&t| m.far_triangles[t]).collect();
         if trace {
             eprintln!(
@@ -646,9 +644,12 @@ struct Measured {
 /// into the mesh being decimated), in their listed order.
 #[derive(Default)]
 struct MeasureMemo {
-    /// Per triangle of the previous candidate (empty before the first): its gap to the
-    /// reference surface and whether it is tilted.
+    /// Per triangle of the candidate last asked about (empty before the first): its gap to
+    /// the reference surface and whether it is tilted ([`triangle_gaps`]).
     triangles: std::collections::HashMap<[u32; 3], (f64, bool)>,
+    /// The triangles of the candidate last measured whole ([`measure`]), which the vertex
+    /// distances below were taken to.
+    measured: std::collections::HashSet<[u32; 3]>,
     /// Per reference vertex: its distance to the previous candidate's surface and the triangle
     /// where it was reached.
     vertex_distance: Vec<f64>,
@@ -679,8 +680,7 @@ fn measure(
     spike_tips: &[bool],
     memo: &mut MeasureMemo,
 ) -> Measured {
-    let key = |t: usize| coarse.triangles[t].map(|v| coarse_ids[v as usize]);
-    let keys: Vec<[u32; 3]> = (0..coarse.triangles.len()).map(key).collect();
+    let keys = triangle_keys(coarse, coarse_ids);
     let current: std::collections::HashSet<[u32; 3]> = keys.iter().copied().collect();
     // The nearest point of `tree` within `bound` of `p`: its distance and the coarse triangle's
     // id (`subset` maps the tree's triangles to the coarse ones when it holds only some).
@@ -688,8 +688,8 @@ fn measure(
         tree.nearest(p, bound).map(|n| (n.distance, keys[subset.map_or(n.triangle, |s| s[n.triangle])]))
     };
     // The triangles the previous candidate did not have, in a tree of their own.
-    let fresh: Vec<usize> = (0..keys.len()).filter(|&t| !memo.triangles.contains_key(&keys[t])).collect();
-    let incremental = !memo.triangles.is_empty() && memo.vertex_distance.len() == reference.vertices.len() && 2 * fresh.len() < keys.len();
+    let fresh: Vec<usize> = (0..keys.len()).filter(|&t| !memo.measured.contains(&keys[t])).collect();
+    let incremental = !memo.measured.is_empty() && memo.vertex_distance.len() == reference.vertices.len() && 2 * fresh.len() < keys.len();
     let fresh_tree = incremental.then(|| {
         let sub = Mesh::new(coarse.vertices.clone(), fresh.iter().map(|&t| coarse.triangles[t]).collect());
         TriangleBvh::new(&sub)
@@ -716,6 +716,32 @@ fn measure(
             nearest_key(coarse_tree, None, p, f64::INFINITY).unwrap_or((f64::INFINITY, NO_TRIANGLE))
         })
         .collect();
+    let per_triangle = triangle_gaps(surface_tree, coarse, coarse_ids, memo);
+    memo.measured = current;
+    let a = to_coarse.iter().map(|x| x.0).fold(0.0, f64::max);
+    let b = per_triangle.iter().map(|x| x.0).fold(0.0, f64::max);
+    let measured = Measured {
+        deviation: a.max(b),
+        far_vertices: (0..to_coarse.len()).filter(|&v| !(to_coarse[v].0 <= limit)).collect(),
+        far_triangles: per_triangle.iter().map(|x| !(x.0 <= limit)).collect(),
+        tilted: per_triangle.into_iter().map(|x| x.1).collect(),
+    };
+    memo.vertex_distance = to_coarse.iter().map(|x| x.0).collect();
+    memo.vertex_nearest = to_coarse.into_iter().map(|x| x.1).collect();
+    measured
+}
+
+/// Each coarse triangle's id: its corners' stable ids (see [`MeasureMemo`]).
+fn triangle_keys(coarse: &Mesh, coarse_ids: &[u32]) -> Vec<[u32; 3]> {
+    coarse.triangles.iter().map(|t| t.map(|v| coarse_ids[v as usize])).collect()
+}
+
+/// Per triangle of `coarse`: its gap to the surface of `surface_tree` (the largest distance of
+/// its centre and edge midpoints) and whether it is tilted more than 60 degrees from that
+/// surface's normal at the point nearest its centre, reusing what `memo` knows (both depend
+/// on the triangle's corners alone); `memo` then holds these triangles.
+fn triangle_gaps(surface_tree: &TriangleBvh, coarse: &Mesh, coarse_ids: &[u32], memo: &mut MeasureMemo) -> Vec<(f64, bool)> {
+    let keys = triangle_keys(coarse, coarse_ids);
     let far = |p: &Point3<f64>| surface_tree.nearest(p, f64::INFINITY).map_or(f64::INFINITY, |n| n.distance);
     let per_triangle: Vec<(f64, bool)> = (0..coarse.triangles.len())
         .into_par_iter()
@@ -739,18 +765,8 @@ fn measure(
         .collect();
     // Only this candidate's triangles are kept: a rerun mostly repeats the last candidate,
     // and the memo stays one candidate in size.
-    memo.triangles = keys.iter().copied().zip(per_triangle.iter().copied()).collect();
-    let a = to_coarse.iter().map(|x| x.0).fold(0.0, f64::max);
-    let b = per_triangle.iter().map(|x| x.0).fold(0.0, f64::max);
-    let measured = Measured {
-        deviation: a.max(b),
-        far_vertices: (0..to_coarse.len()).filter(|&v| !(to_coarse[v].0 <= limit)).collect(),
-        far_triangles: per_triangle.iter().map(|x| !(x.0 <= limit)).collect(),
-        tilted: per_triangle.into_iter().map(|x| x.1).collect(),
-    };
-    memo.vertex_distance = to_coarse.iter().map(|x| x.0).collect();
-    memo.vertex_nearest = to_coarse.into_iter().map(|x| x.1).collect();
-    measured
+    memo.triangles = keys.into_iter().zip(per_triangle.iter().copied()).collect();
+    per_triangle
 }
 
 #[cfg(test)]
@@ -867,6 +883,9 @@ mod tests {
                 reruns_mostly_unchanged += 1;
             }
             previous = keys;
+            // As in a run: the candidate's tilt is asked first (before its flips and its tree),
+            // which must not make the vertices' memo look as if taken against this candidate.
+            triangle_gaps(&tree, &coarse, &used, &mut memo);
             let coarse_tree = TriangleBvh::new(&coarse);
             let reused = measure(&fine, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut memo);
             let fresh = measure(&fine, &tree, &coarse, &used, &coarse_tree, 0.01, &[], &mut MeasureMemo::default());
