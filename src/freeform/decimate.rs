@@ -897,7 +897,7 @@ mod tests {
 
     #[test]
     fn fine_flags_are_computed_once_each_and_only_where_asked() {
-        let truth = |u: usize| u % 3 == 0;
+        let truth = |u: usize| u.is_multiple_of(3);
         let asked = std::cell::RefCell::new(Vec::new());
         let compute = |wanted: &[usize]| {
             asked.borrow_mut().extend_from_slice(wanted);

@@ -572,8 +572,8 @@ pub struct PreparedTarget<'a> {
     source: &'a Mesh,
     /// The direction of the swept region, for an extrusion target.
     sweep: Option<Vector3<f64>>,
-    /// The refined surface and, per refined triangle, the source triangle it lies in.
-    surface: Mesh,
+    /// Per triangle of the refined surface (whose tree `dist` holds), the source triangle it
+    /// lies in.
     parent: Vec<u32>,
     /// Distances to the refined surface (for the checks and cuts, which name its pieces).
     dist: TargetDistance<'a>,
@@ -609,7 +609,7 @@ impl<'a> PreparedTarget<'a> {
                 t0.elapsed().as_secs_f64() * 1e3
             );
         }
-        PreparedTarget { source: target, sweep: swept.map(|s| s.1), surface, parent, dist, source_dist, cache }
+        PreparedTarget { source: target, sweep: swept.map(|s| s.1), parent, dist, source_dist, cache }
     }
 
     /// One prepared target per distinct target among `shells` (world mm) of `object`.
@@ -1311,7 +1311,11 @@ mod tests {
         let opts = ShellSolidOptions { decimate: None, ..Default::default() };
         let alone = PreparedTarget::new(&sphere, None, &[&cap], &opts);
         let shared = PreparedTarget::new(&sphere, None, &[&cap, &side], &opts);
-        assert!(shared.surface.triangles.len() > alone.surface.triangles.len() + 100, "the side's border is refined too");
+        // The refinements they hold (their trees', made the same way).
+        let (alone_surface, _) = refine_for_region(&sphere, &[&cap], &opts);
+        let (shared_surface, shared_parent) = refine_for_region(&sphere, &[&cap, &side], &opts);
+        assert_eq!(shared_parent, shared.parent);
+        assert!(shared_surface.triangles.len() > alone_surface.triangles.len() + 100, "the side's border is refined too");
         let a = solidify_on(&alone, &cap, &opts, &|_| {}, None).unwrap().mesh;
         let b = solidify_on(&shared, &cap, &opts, &|_| {}, None).unwrap().mesh;
         let (va, vb) = (a.volume(), b.volume());
@@ -1320,9 +1324,9 @@ mod tests {
         assert!(((na - nb) / na).abs() < 2e-3, "triangles {na} and {nb}");
         // A point of the shared refinement is found in the piece of the own one that holds it.
         let own = shared.own_surface(&cap, &opts);
-        assert_eq!(own.mesh.triangles.len(), alone.surface.triangles.len());
-        for t in (0..shared.surface.triangles.len()).step_by(37) {
-            let x = shared.surface.barycentre(t);
+        assert_eq!(own.mesh.triangles.len(), alone_surface.triangles.len());
+        for t in (0..shared_surface.triangles.len()).step_by(37) {
+            let x = shared_surface.barycentre(t);
             let (piece, bary) = own.locate(shared.parent[t] as usize, &x);
             let c = own.mesh.corners(piece);
             let back = Point3::from(c[0].coords * bary[0] + c[1].coords * bary[1] + c[2].coords * bary[2]);
