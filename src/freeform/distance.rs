@@ -18,7 +18,7 @@ pub(crate) struct TargetDistance<'a> {
     pub bvh: TriangleBvh,
     /// For an extrusion target: vertical rays on the object, the direction it leaves along, and
     /// the rest of the swept region's boundary that the target leaves out (see [`Self::swept`]).
-    swept: Option<Swept<'a>>,
+    swept: Option<std::sync::Arc<Swept<'a>>>,
 }
 
 struct Swept<'a> {
@@ -49,7 +49,17 @@ impl<'a> TargetDistance<'a> {
         if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
             eprintln!("[distance] swept boundary: {} object + {} wall triangles", object.triangles.len(), rest.triangles.len() - object.triangles.len());
         }
-        TargetDistance { bvh: TriangleBvh::new(target), swept: Some(Swept { rays, d, rest: TriangleBvh::new(&rest) }) }
+        TargetDistance { bvh: TriangleBvh::new(target), swept: Some(std::sync::Arc::new(Swept { rays, d, rest: TriangleBvh::new(&rest) })) }
+    }
+
+    /// The same kind of distance to `surface`, another triangulation of this target's surface
+    /// (its refinement, say): a closed target's own signs; for an extrusion, this one's swept
+    /// region, shared rather than built again.
+    pub(crate) fn for_surface(&self, surface: &Mesh) -> Self {
+        match &self.swept {
+            None => TargetDistance::closed(surface),
+            Some(s) => TargetDistance { bvh: TriangleBvh::new(surface), swept: Some(s.clone()) },
+        }
     }
 
     /// The region `object` sweeps along `direction` (no target of its own): for clearing the

@@ -593,11 +593,11 @@ impl<'a> PreparedTarget<'a> {
         let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
         let t0 = std::time::Instant::now();
         let (surface, parent) = refine_for_region(target, shells, opts);
-        let distance_to = |surface: &Mesh| match swept {
-            None => TargetDistance::closed(surface),
-            Some((obj, d)) => TargetDistance::swept(surface, obj, &d, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.resolution_mm),
+        let source_dist = match swept {
+            None => TargetDistance::closed(target),
+            Some((obj, d)) => TargetDistance::swept(target, obj, &d, 2.0 * (opts.clearance_mm + opts.thickness_mm) + 4.0 * opts.resolution_mm),
         };
-        let (dist, source_dist) = (distance_to(&surface), distance_to(target));
+        let dist = source_dist.for_surface(&surface);
         let cache = LatticeCache::new(&surface.bbox(), opts);
         if trace {
             eprintln!(
