@@ -237,15 +237,15 @@ impl TriangleBvh {
     pub fn with_robust_signs(mesh: &Mesh) -> Self {
         let mut b = TriangleBvh::new(mesh);
         let n = b.tris.len();
-        let diag = (b.bbox().max - b.bbox().min).norm().max(1e-9);
-        let eps = 1e-6 * diag;
+        let eps = b.meeting_eps();
         use rayon::prelude::*;
+        let crossing = b.self_intersecting();
         let bad: Vec<bool> = (0..n)
             .into_par_iter()
             .map(|t| {
                 let tri = *b.tri(t);
                 let c = P3::from((tri[0].coords + tri[1].coords + tri[2].coords) / 3.0);
-                b.meets_another(t, true, eps) || b.face_normals[t].norm_squared() == 0.0 || b.winding(&(c + b.face_normals[t] * eps)) != 0
+                crossing[t] || b.winding(&(c + b.face_normals[t] * eps)) != 0
             })
             .collect();
         if bad.iter().any(|&x| x) {
