@@ -12,8 +12,9 @@
 //! spikes that are removed before decimating, their tips are not compared (they hold no
 //! material), and the decimated triangles are measured against the repaired surface (the same
 //! material; needles shorter than 2.5 um collapsed). Where the deviation exceeds the limit at a few
-//! places, the level-set vertex nearest to each is locked and the simplification rerun (then,
-//! where that is not enough, the level-set vertices in a ball around it, wider each round);
+//! places, the nearest level-set vertex to each that is not yet kept is locked and the
+//! simplification rerun, for a few rounds (then, where that is not enough, the level-set
+//! vertices in a ball around it, wider each round);
 //! where it does all over, the bound is tightened. A result that is not watertight, oriented and manifold, or
 //! that has folds or self-intersections, is retried likewise. The triangle limit comes second:
 //! a passing mesh over it is simplified again with a looser bound, and when nothing looser
@@ -79,13 +80,19 @@ const MAX_RUNS: usize = 16;
 
 /// The first error bound handed to the simplifier, as a fraction of the deviation asked: its
 /// error is a mean over the planes a vertex has gathered, and the largest measured distance
-/// comes out 2-3 times it at a few hundred places (mug shells at a 0.025 mm bound: 0.07-0.13 mm
-/// at 0.2-0.5 % of the triangles), which locks then fix.
-const FIRST_BOUND: f64 = 0.5;
+/// comes out several times it at a few hundred places (mug shells at a 0.035 mm bound:
+/// 0.13-0.7 mm at 1-2 % of the triangles), which locks then fix. Measured on the nine mug
+/// shells: 0.7 gives the fewest triangles (301k in all; 0.6: 324k; 0.8: 341k, where more
+/// places than [`LOCAL_FRACTION`] tighten the bound for every triangle).
+const FIRST_BOUND: f64 = 0.7;
 
 /// Places over the limit (or defects) above this fraction of the triangles mean the bound is
 /// what is too loose (it is tightened), not a few collapses (they are locked).
 const LOCAL_FRACTION: f64 = 0.02;
+
+/// Rounds of locks that keep one more fine vertex at each place too far (see
+/// [`decimate_clear_of`]) before balls of them, wider each round, are locked there instead.
+const FREE_LOCK_ROUNDS: usize = 6;
 
 /// Factor on the bound when a passing mesh has more triangles than asked.
 const LOOSEN: f64 = 1.2;
@@ -265,28 +272,25 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             let (c, r) = radius(t);
             lock_ball(lock, &c, grow * r);
         };
-        // The fine vertex nearest to `p`: the corner nearest to it of the fine triangle nearest to it.
-        let lock_nearest_vertex = |lock: &mut [bool], p: &Point3<f64>| {
-            if let Some(n) = tree.nearest(p, f64::INFINITY) {
-                let corner = mesh.triangles[n.triangle].into_iter().min_by(|&a, &b| {
-                    (mesh.vertices[a as usize] - p).norm_squared().total_cmp(&(mesh.vertices[b as usize] - p).norm_squared())
-                });
-                if let Some(v) = corner {
-                    lock[v as usize] = true;
-                }
-            }
+        // Locks the fine vertex nearest to `p` that is neither locked yet nor one of `corners`
+        // (see [`nearest_free_vertex`]); false when there is none within `reach`.
+        let lock_nearest_free = |lock: &mut [bool], p: &Point3<f64>, corners: &[u32], reach: f64| -> bool {
+            nearest_free_vertex(mesh, tree, lock, p, corners, reach).map(|v| lock[v as usize] = true).is_some()
         };
         if m.deviation > limit {
             let places = m.far_vertices.len() + far_triangles.len();
             if places as f64 > LOCAL_FRACTION * candidate.triangles.len() as f64 {
-                bound *= (0.9 * limit / m.deviation).clamp(0.2, 0.9);
+                bound *= (0.9 * limit / m.deviation).clamp(0.7, 0.9);
                 far_rounds = 0;
                 continue;
             }
-            // First only the fine vertices nearest to where it is measured (a far triangle's
-            // centre and edge midpoints, a far fine vertex itself), so the chord is split there
-            // and the rest stays decimated; where that is not enough, a ball around the place,
-            // wider each round.
+            // First, for [`FREE_LOCK_ROUNDS`] rounds, one more fine vertex at each place where it
+            // is measured (a far triangle's centre and edge midpoints: the nearest one not yet
+            // locked and not the triangle's corner; a far fine vertex itself), so the chord is
+            // split there and the rest stays decimated; where that is not enough, a ball around
+            // the place, wider each round. (Locking only the nearest vertex, often a corner or
+            // kept already, left the same places too far, and the balls then locked cost the
+            // mug's shells 10k triangles each.)
             let round = far_rounds;
             far_rounds += 1;
             // Triangles tilted over (measured with the deviation, so known already) are locked
@@ -294,19 +298,37 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             for t in (0..candidate.triangles.len()).filter(|&t| m.tilted[t]) {
                 lock_defect(&mut lock, t, 0.5);
             }
-            if round == 0 {
+            if round < FREE_LOCK_ROUNDS {
+                // Each round keeps at least one more fine vertex at each place (or finds none
+                // left there and locks a ball), so a place that stays too far cannot stall.
+                let mut stuck = Vec::new();
                 for &t in &far_triangles {
+                    let (_, r) = radius(t);
+                    let fine_corners = candidate.triangles[t].map(|v| used[v as usize]);
                     let [a, b, c] = candidate.corners(t);
-                    for s in [candidate.barycentre(t), nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a)] {
-                        lock_nearest_vertex(&mut lock, &s);
+                    // Only where the triangle is measured too far (a lock at a sample within
+                    // the limit keeps a vertex the surface does not need there).
+                    let samples = [candidate.barycentre(t), nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a)];
+                    let beyond = |s: &Point3<f64>| tree.nearest(s, f64::INFINITY).is_none_or(|n| n.distance > limit);
+                    for s in samples.iter().filter(|s| beyond(s)) {
+                        if !lock_nearest_free(&mut lock, s, &fine_corners, r) {
+                            stuck.push(t);
+                        }
                     }
                 }
+                stuck.dedup();
+                for t in stuck {
+                    let (c, r) = radius(t);
+                    lock_ball(&mut lock, &c, r);
+                }
                 for &v in &m.far_vertices {
-                    lock_nearest_vertex(&mut lock, &input.vertices[v]);
+                    let p = input.vertices[v];
+                    let reach = coarse_tree.nearest(&p, f64::INFINITY).map_or(limit, |n| radius(n.triangle).1);
+                    lock_nearest_free(&mut lock, &p, &[], reach);
                 }
                 continue;
             }
-            let grow = 0.5 * round as f64;
+            let grow = 0.5 * (round + 1 - FREE_LOCK_ROUNDS) as f64;
             for &t in &far_triangles {
                 let (c, r) = radius(t);
                 lock_ball(&mut lock, &c, grow * r);
@@ -511,6 +533,38 @@ fn flip_thin(mesh: &mut Mesh, flagged: &[bool]) -> usize {
         flipped += 1;
     }
     flipped
+}
+
+/// The vertex of `mesh` (with its tree) nearest to `p` within `reach` that `lock` does not hold
+/// yet and that is none of `exclude` (ties to the lower index), searched in a ball growing from
+/// a quarter of `reach`. Where a chord lies too far from the fine surface, keeping this vertex
+/// splits it there; the vertex nearest to `p` may be a corner the chord already has, or one
+/// already kept (then locking it again changes nothing and the place stays too far).
+fn nearest_free_vertex(mesh: &Mesh, tree: &TriangleBvh, lock: &[bool], p: &Point3<f64>, exclude: &[u32], reach: f64) -> Option<u32> {
+    let mut best: Option<(f64, u32)> = None;
+    let mut radius = (0.25 * reach).max(1e-3).min(reach);
+    loop {
+        tree.for_each_within(p, radius, |u, _, _| {
+            for &v in &mesh.triangles[u] {
+                if lock[v as usize] || exclude.contains(&v) {
+                    continue;
+                }
+                // Only a vertex within the ball is sure to be the nearest (one farther, a
+                // corner of a triangle reaching into it, may have a nearer one outside).
+                let d = (mesh.vertices[v as usize] - p).norm_squared();
+                if d > radius * radius {
+                    continue;
+                }
+                if best.is_none_or(|(bd, bv)| d < bd || (d == bd && v < bv)) {
+                    best = Some((d, v));
+                }
+            }
+        });
+        if best.is_some() || radius >= reach {
+            return best.map(|(_, v)| v);
+        }
+        radius = (2.0 * radius).min(reach);
+    }
 }
 
 /// Side of the cubes the simplifier runs in, mm (see [`simplify_tiled`]).
@@ -915,6 +969,43 @@ mod tests {
         assert!(!flags.get(0) && !flags.get(12));
         let known = FineFlags::known(&[false, true]);
         assert!(!known.get(0) && known.get(1));
+    }
+
+    #[test]
+    fn the_vertex_locked_at_a_far_place_is_the_nearest_one_still_free() {
+        // Against a brute-force search over every vertex: never a locked one or an excluded
+        // corner, the nearest of the rest within reach (ties to the lower index), none when
+        // every vertex within reach is taken. Locking the nearest vertex whatever it was (the
+        // old rule) returns a locked vertex or a corner here and fails.
+        use rand::{Rng, SeedableRng};
+        let mesh = Solid::sphere(10.0, 48).unwrap().to_mesh();
+        let tree = TriangleBvh::new(&mesh);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut lock = vec![false; mesh.vertices.len()];
+        let (mut found, mut none) = (0, 0);
+        for round in 0..400 {
+            let v = rng.gen_range(0..mesh.vertices.len());
+            let p = mesh.vertices[v] + nalgebra::Vector3::new(rng.gen_range(-0.3..0.3), rng.gen_range(-0.3..0.3), rng.gen_range(-0.3..0.3));
+            let t = mesh.triangles[rng.gen_range(0..mesh.triangles.len())];
+            let exclude = if round % 2 == 0 { t.to_vec() } else { Vec::new() };
+            let reach = rng.gen_range(0.2..2.0);
+            let brute = (0..mesh.vertices.len() as u32)
+                .filter(|&u| !lock[u as usize] && !exclude.contains(&u))
+                .map(|u| ((mesh.vertices[u as usize] - p).norm_squared(), u))
+                .filter(|&(d, _)| d.sqrt() <= reach)
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                .map(|(_, u)| u);
+            let got = nearest_free_vertex(&mesh, &tree, &lock, &p, &exclude, reach);
+            assert_eq!(got, brute, "round {round}: p {p}, reach {reach}");
+            match got {
+                Some(u) => {
+                    found += 1;
+                    lock[u as usize] = true;
+                }
+                None => none += 1,
+            }
+        }
+        assert!(found > 100 && none > 20, "found {found}, none {none}: the fixture must test both");
     }
 
     #[test]

@@ -739,13 +739,15 @@ pub fn save_3mf_objects(objects: &[ThreeMfObject], path: &Path, force: bool) -> 
     crate::fsout::write_atomic(path, &bytes, force).map_err(|e| MeshError::Write { path: path.to_path_buf(), source: Box::new(e) })
 }
 
-/// Encodes a mesh as OBJ text (1-based indices; a units comment in the header).
+/// Encodes a mesh as OBJ text (1-based indices; a units comment in the header). Coordinates are
+/// written as the STL and 3MF writers store them, in `f32` (shortest text that reads back to
+/// the same `f32`), not in all the digits of an `f64`.
 pub fn obj_bytes(mesh: &Mesh, comment: &str) -> Vec<u8> {
     use std::fmt::Write as _;
     let mut s = String::with_capacity(40 * (mesh.vertices.len() + mesh.triangles.len()));
     let _ = writeln!(s, "# autoconnect OBJ, units: mm. {}", crate::escape::line_comment(comment));
     for p in &mesh.vertices {
-        let _ = writeln!(s, "v {} {} {}", p.x, p.y, p.z);
+        let _ = writeln!(s, "v {} {} {}", p.x as f32, p.y as f32, p.z as f32);
     }
     for t in &mesh.triangles {
         let _ = writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
@@ -787,6 +789,27 @@ mod tests {
         let mut b = stl_bytes(&unit_cube());
         b.truncate(b.len() - 10);
         assert!(matches!(parse_stl(Path::new("x.stl"), &b), Err(MeshError::Truncated { .. })));
+    }
+
+    #[test]
+    fn obj_stores_the_coordinates_the_stl_stores_in_their_shortest_text() {
+        // A world-frame transform leaves f64 tails (0.1 + 0.2 = 0.30000000000000004) that no
+        // printer or report index needs; the OBJ keeps what the STL keeps, f32, in few digits.
+        let mut m = unit_cube();
+        let shift = nalgebra::Vector3::new(0.1 + 0.2, -37.324 + 1e-13, 1.0 / 3.0);
+        m.vertices.iter_mut().for_each(|p| *p += shift);
+        let text = String::from_utf8(obj_bytes(&m, "test")).unwrap();
+        assert!(text.lines().any(|l| l == "v 0.3 -37.324 0.33333334"), "{text}");
+        let back = parse_obj(Path::new("x.obj"), text.as_bytes()).unwrap();
+        let stl = parse_stl(Path::new("x.stl"), &stl_bytes(&m)).unwrap();
+        // The same triangles in the same order (report indices name them), corner for corner.
+        assert_eq!(back.triangles.len(), m.triangles.len());
+        for t in 0..m.triangles.len() {
+            for (b, p) in back.corners(t).iter().zip(m.corners(t)) {
+                assert_eq!(b.map(|x| x as f32), p.map(|x| x as f32));
+                assert!(stl.vertices.iter().any(|s| s.map(|x| x as f32) == b.map(|x| x as f32)), "{b} is not a vertex of the STL");
+            }
+        }
     }
 
     #[test]

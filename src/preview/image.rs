@@ -122,14 +122,18 @@ impl Image {
         self.rgb.chunks_exact(3).filter(|p| *p != c.0).count()
     }
 
-    /// The image as PNG bytes (8-bit RGB, default compression).
+    /// The image as PNG bytes (8-bit RGB, fast compression, adaptive row filters).
     pub fn encode_png(&self) -> Vec<u8> {
         let mut out = Vec::new();
         {
             let mut enc = png::Encoder::new(&mut out, self.width.max(1), self.height.max(1));
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
+            // Fast deflate with a filter chosen per row: 28 % smaller than without the filter
+            // at the same speed (the mug job's gallery: 1.23 -> 0.88 MB in 24 ms; the default
+            // level saves 16 % more but takes 13 times as long).
             enc.set_compression(png::Compression::Fast);
+            enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
             // Writing into a Vec cannot fail for I/O reasons; the only failure is a size mismatch,
             // which `Image`'s invariant (and the 1x1 fallback for empty images) rules out.
             let data: Vec<u8> = if self.width == 0 || self.height == 0 {
