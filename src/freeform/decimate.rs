@@ -280,6 +280,9 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
         if m.deviation > limit {
             let places = m.far_vertices.len() + far_triangles.len();
             if places as f64 > LOCAL_FRACTION * candidate.triangles.len() as f64 {
+                // By at most 0.7 a step: how far the worst chords overshoot does not scale with
+                // the bound (a step of 0.2 at once took a mug shell from 0.042 to 0.0085 mm and
+                // 30k to 86k triangles, where 0.03 mm would have passed).
                 bound *= (0.9 * limit / m.deviation).clamp(0.7, 0.9);
                 far_rounds = 0;
                 continue;
@@ -289,8 +292,8 @@ pub fn decimate_clear_of(mesh: &Mesh, opts: &DecimateOptions, keep_out: &KeepOut
             // locked and not the triangle's corner; a far fine vertex itself), so the chord is
             // split there and the rest stays decimated; where that is not enough, a ball around
             // the place, wider each round. (Locking only the nearest vertex, often a corner or
-            // kept already, left the same places too far, and the balls then locked cost the
-            // mug's shells 10k triangles each.)
+            // kept already, left the same places too far, and the balls then locked kept patches
+            // at grid resolution: with the looser first bound, 7-10k triangles per mug shell.)
             let round = far_rounds;
             far_rounds += 1;
             // Triangles tilted over (measured with the deviation, so known already) are locked
