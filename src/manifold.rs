@@ -1082,6 +1082,22 @@ impl Section {
     }
 }
 
+/// Makes the C allocator (glibc's malloc, which manifold's C++ and our Rust both use) keep one
+/// arena for all threads instead of one per thread, up to eight per core. The level set, the
+/// decimation and the checks free a few hundred MB per shell on worker threads; held in separate
+/// arenas, those pages were not reused by the other threads and the mug job's peak grew with
+/// every shell (mug job: 682-699 MB peak, with one arena 590-614 MB in the same time).
+/// Call it first thing in `main`, before any thread starts; elsewhere than glibc it does nothing.
+/// (Not manifold's, but a foreign call: every `unsafe` of the crate is in this file.)
+pub fn share_one_allocator_arena() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; it reads no memory of ours, and an
+    // unknown or refused parameter is reported by its return value (ignored: the default stays).
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
+}
+
 /// Triangulates planar outlines (outer counter-clockwise, holes clockwise, as
 /// [`Section::to_polygons`] gives them) with manifold's ear clipper. Returned indices point
 /// into the outlines' points concatenated in order; triangles are counter-clockwise.
