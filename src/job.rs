@@ -827,7 +827,7 @@ fn validate(f: &JobFile) -> Result<(), JobValueError> {
     for (k, o) in f.object.iter().enumerate() {
         validate_name(&o.name).map_err(|problem| JobValueError::Name { shown: shown_name(&o.name), table: k + 1, problem })?;
     }
-    let mut names = std::collections::HashSet::new();
+    let mut names = crate::hashing::HashSet::default();
     for o in &f.object {
         if !names.insert(o.name.as_str()) {
             return Err(JobValueError::DuplicateName(o.name.clone()));

@@ -34,6 +34,7 @@ pub mod error;
 pub mod escape;
 pub mod fsout;
 pub mod geom;
+pub mod hashing;
 #[allow(unsafe_code)]
 pub mod manifold;
 pub mod mesh;

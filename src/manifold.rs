@@ -14,7 +14,7 @@
 use crate::mesh::{Aabb, Mesh};
 use manifold3d::sys;
 use nalgebra::{Matrix3, Matrix4, Point3, Vector3};
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 use std::ffi::c_void;
 
 /// What manifold reported about an object (`ManifoldError` in the C API).
@@ -453,7 +453,7 @@ impl Solid {
             return Err(ManifoldError::InvalidInput { op: OP, reason: format!("vertex {p:?} is not finite") });
         }
         // Exact-position weld (STL soups repeat each corner bit-identically).
-        let mut ids: HashMap<[u64; 3], u64> = HashMap::with_capacity(nv);
+        let mut ids: HashMap<[u64; 3], u64> = HashMap::with_capacity_and_hasher(nv, Default::default());
         let mut props: Vec<f64> = Vec::with_capacity(nv * 3);
         let remap: Vec<u64> = mesh
             .vertices

@@ -151,7 +151,7 @@ fn assert_not_blank(img: &Image, what: &str) {
     let other = n - bg - white;
     assert!(!img.is_blank(), "{what}: blank");
     assert!(other as f64 > 0.05 * n as f64, "{what}: only {other} of {n} pixels are drawn");
-    let mut colours = std::collections::HashSet::new();
+    let mut colours = autoconnect::hashing::HashSet::default();
     for p in img.rgb.chunks_exact(3) {
         colours.insert([p[0], p[1], p[2]]);
     }
@@ -897,7 +897,7 @@ mod cdp {
                 std::thread::sleep(Duration::from_millis(50));
             }
             // Failed requests carry only an id: name them by their URL.
-            let mut urls = std::collections::HashMap::new();
+            let mut urls = autoconnect::hashing::HashMap::default();
             for ev in &self.events {
                 if ev["method"] == "Network.requestWillBeSent" {
                     urls.insert(ev["params"]["requestId"].to_string(), ev["params"]["request"]["url"].to_string());

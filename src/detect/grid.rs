@@ -4,7 +4,7 @@
 //! only the cubes a query ball overlaps, so a query costs about the number of points near it.
 
 use nalgebra::Point3;
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// Points bucketed by cube.
 pub struct PointGrid {
@@ -17,7 +17,7 @@ impl PointGrid {
     /// Buckets `points` into cubes of side `cell` (mm, > 0).
     pub fn new(points: &[Point3<f64>], cell: f64) -> Self {
         let cell = if cell.is_finite() && cell > 0.0 { cell } else { 1.0 };
-        let mut buckets: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        let mut buckets: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::default();
         for (i, p) in points.iter().enumerate() {
             buckets.entry(key(p, cell)).or_default().push(i as u32);
         }

@@ -96,7 +96,7 @@ pub struct Refused {
 /// Corner positions of `elements`, each weighted by a third of the area of every element of
 /// the set using it (duplicates merged), for least-squares refits.
 pub fn corner_points(s: &Surface, elements: &[u32]) -> Vec<(Point3<f64>, f64)> {
-    let mut weight: std::collections::HashMap<u32, f64> = std::collections::HashMap::with_capacity(elements.len() * 2);
+    let mut weight: crate::hashing::HashMap<u32, f64> = crate::hashing::HashMap::with_capacity_and_hasher(elements.len() * 2, Default::default());
     for &t in elements {
         for &c in &s.corners[t as usize] {
             *weight.entry(c).or_insert(0.0) += s.area[t as usize] / 3.0;

@@ -8,7 +8,7 @@
 use super::DetectError;
 use crate::mesh::Mesh;
 use nalgebra::{Point3, Vector3};
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// Triangles as oriented elements, with welded corners and edge adjacency.
 pub struct Surface {
@@ -159,7 +159,7 @@ impl Surface {
 
 /// Elements sharing an edge (any number per edge, so non-manifold edges still connect).
 fn edge_adjacency(corners: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
-    let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(corners.len() * 2);
+    let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity_and_hasher(corners.len() * 2, Default::default());
     for (t, c) in corners.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (c[k], c[(k + 1) % 3]);

@@ -182,7 +182,7 @@ fn contour_walls(object: &Mesh, d: &Vector3<f64>, extend: f64) -> Mesh {
     let hs: Vec<f64> = object.vertices.iter().map(|p| d.dot(&p.coords)).collect();
     let top = hs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + extend.max(0.0);
     let (vid, _) = object.position_ids();
-    let mut faces: std::collections::HashMap<(u32, u32), (u32, u32, Vec<usize>)> = std::collections::HashMap::new();
+    let mut faces: crate::hashing::HashMap<(u32, u32), (u32, u32, Vec<usize>)> = crate::hashing::HashMap::default();
     for (t, tri) in object.triangles.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (tri[k], tri[(k + 1) % 3]);

@@ -112,13 +112,13 @@ pub fn facet_tolerances(mesh: &Mesh) -> Vec<f64> {
 }
 
 fn facet_tolerances_with(mesh: &Mesh, smooth: f64) -> Vec<f64> {
-    use std::collections::HashMap;
+    use crate::hashing::HashMap;
     let n = mesh.triangles.len();
     let normals: Vec<Vector3<f64>> = (0..n).map(|t| mesh.normal(t)).collect();
     let areas: Vec<f64> = (0..n).map(|t| mesh.triangle_area(t)).collect();
     // Vertices keyed by exact position, so unwelded meshes work.
     let key = |v: u32| crate::mesh::position_key(&mesh.vertices[v as usize]);
-    let mut around: HashMap<[u64; 3], Vec<usize>> = HashMap::new();
+    let mut around: HashMap<[u64; 3], Vec<usize>> = HashMap::default();
     for (t, tri) in mesh.triangles.iter().enumerate() {
         for &v in tri {
             around.entry(key(v)).or_default().push(t);
@@ -234,7 +234,7 @@ pub fn sample_subspace(basis: &[Twist]) -> Vec<Twist> {
         }
     }
     let mut out: Vec<Twist> = Vec::new();
-    let mut seen: std::collections::HashSet<Vec<i64>> = std::collections::HashSet::new();
+    let mut seen: crate::hashing::HashSet<Vec<i64>> = crate::hashing::HashSet::default();
     for c in coefs {
         let n = c.iter().map(|x| x * x).sum::<f64>().sqrt();
         let key: Vec<i64> = c.iter().map(|x| (x / n * 1e9).round() as i64).collect();

@@ -7,7 +7,9 @@
 
 use crate::mesh::Mesh;
 use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
+
+use crate::hashing::HashMap;
 
 /// Triangle adjacency across shared edges (a non-manifold edge links all of its triangles).
 #[derive(Clone, Debug)]
@@ -20,7 +22,7 @@ impl DualGraph {
     /// Builds the dual graph of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
         let (vid, _) = mesh.position_ids();
-        let mut edges: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
+        let mut edges: HashMap<(u32, u32), Vec<usize>> = HashMap::default();
         for (t, tri) in mesh.triangles.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (vid[tri[k] as usize], vid[tri[(k + 1) % 3] as usize]);

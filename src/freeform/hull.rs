@@ -8,7 +8,7 @@
 
 use crate::mesh::Mesh;
 use nalgebra::{Point3, Vector3};
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// Why no hull could be built.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -97,7 +97,7 @@ pub fn convex_hull(points: &[Point3<f64>]) -> Result<Mesh, HullError> {
         let p = *f.outside.iter().max_by(|&&x, &&y| (f.n.dot(&points[x].coords)).total_cmp(&f.n.dot(&points[y].coords))).unwrap();
         let visible: Vec<usize> =
             (0..faces.len()).filter(|&g| faces[g].alive && faces[g].n.dot(&points[p].coords) - faces[g].d > eps).collect();
-        let mut directed: HashMap<(usize, usize), ()> = HashMap::new();
+        let mut directed: HashMap<(usize, usize), ()> = HashMap::default();
         for &g in &visible {
             let v = faces[g].v;
             for k in 0..3 {
@@ -118,7 +118,7 @@ pub fn convex_hull(points: &[Point3<f64>]) -> Result<Mesh, HullError> {
         orphans.retain(|&i| i != p);
         assign(&mut faces, &orphans, &cand, points);
     }
-    let mut map = HashMap::new();
+    let mut map = HashMap::default();
     let mut mesh = Mesh::default();
     for f in faces.iter().filter(|f| f.alive) {
         let mut t = [0u32; 3];
@@ -173,6 +173,23 @@ mod tests {
             assert!(pts.iter().all(|p| n.dot(&(p - c)) < 1e-9));
         }
         assert!(h.volume() > 0.95 * 4.0 / 3.0 * std::f64::consts::PI);
+    }
+
+    /// The same points give the same hull, triangle for triangle: the horizon is walked in an
+    /// order that does not depend on a per-map random seed (see `crate::hashing`).
+    #[test]
+    fn the_same_points_give_the_same_hull_every_time() {
+        let pts: Vec<Point3<f64>> = (0..300)
+            .map(|i| {
+                let f = i as f64;
+                Point3::new((f * 0.731).sin() * 3.0, (f * 1.377).cos() * 2.0, (f * 2.113).sin() + (f * 0.05).cos())
+            })
+            .collect();
+        let first = convex_hull(&pts).unwrap();
+        for _ in 0..5 {
+            let again = convex_hull(&pts).unwrap();
+            assert!(again.vertices == first.vertices && again.triangles == first.triangles);
+        }
     }
 
     #[test]

@@ -149,7 +149,7 @@ pub(crate) fn carve_hulls(
 /// contains the ball of that radius.
 fn grown_hulls(tris: &[(Option<usize>, [Point3<f64>; 3])], source: &[u32], clearance: f64) -> Vec<Solid> {
     let mut groups: Vec<Vec<Point3<f64>>> = Vec::new();
-    let mut group_of: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut group_of: crate::hashing::HashMap<u32, usize> = crate::hashing::HashMap::default();
     for (t, corners) in tris {
         let source_triangle = t.and_then(|t| source.get(t).copied());
         match source_triangle.and_then(|s| group_of.get(&s)) {

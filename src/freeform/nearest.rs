@@ -1,7 +1,7 @@
 //! Nearest-point queries on a uniform grid (for symmetry tests and target-to-object maps).
 
 use nalgebra::Point3;
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// A uniform hash grid over a point set.
 #[derive(Clone, Debug)]
@@ -15,7 +15,7 @@ impl PointGrid {
     /// Indexes `points` with cubic cells of edge `cell` (> 0).
     pub fn new(points: Vec<Point3<f64>>, cell: f64) -> Self {
         let cell = if cell > 0.0 { cell } else { 1.0 };
-        let mut cells: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        let mut cells: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::default();
         for (i, p) in points.iter().enumerate() {
             cells.entry(Self::key(p, cell)).or_default().push(i as u32);
         }

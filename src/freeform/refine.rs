@@ -7,7 +7,9 @@
 //! distance) of the patch boundary are split.
 
 use crate::mesh::Mesh;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
+
+use crate::hashing::HashMap;
 
 /// A refined copy of a mesh plus, per new triangle, the input triangle it lies in.
 pub(crate) struct Refined {
@@ -52,7 +54,7 @@ pub(crate) fn refine_near_boundaries(object: &Mesh, shells: &[&[usize]], target:
         }
     }
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nv];
-    let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+    let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::default();
     for (t, c) in tris.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (c[k], c[(k + 1) % 3]);

@@ -26,7 +26,7 @@ pub(crate) fn diffuse(
         return values.to_vec();
     }
     // Edge weights (sum of half cotangents of the opposite angles), lumped masses.
-    let mut weights: std::collections::HashMap<(u32, u32), f64> = std::collections::HashMap::new();
+    let mut weights: crate::hashing::HashMap<(u32, u32), f64> = crate::hashing::HashMap::default();
     let mut mass = vec![0.0; nv];
     for t in triangles {
         let p = [positions[t[0] as usize], positions[t[1] as usize], positions[t[2] as usize]];

@@ -25,7 +25,7 @@ use super::nearest::PointGrid;
 use super::TargetKind;
 use crate::mesh::Mesh;
 use nalgebra::{Point3, Vector3};
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// A target surface in the unit-box frame.
 #[derive(Clone, Debug)]
@@ -56,7 +56,7 @@ pub fn subdivide_coarse(target: Target, max_edge: f64, min_triangles: usize) -> 
             return Target { kind, mesh, source };
         }
         let (vid, _) = mesh.position_ids();
-        let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut mids: HashMap<(u32, u32), u32> = HashMap::default();
         let mut vertices = mesh.vertices.clone();
         let mut triangles = Vec::with_capacity(4 * mesh.triangles.len());
         let mut src = Vec::with_capacity(4 * mesh.triangles.len());
@@ -189,7 +189,7 @@ pub fn extrusion_target(unit: &Mesh, d: &Vector3<f64>) -> Target {
     edge_len /= n.max(1) as f64;
     // Edges between floor and non-floor triangles (exact-position vertex ids).
     let (vid, _) = unit.position_ids();
-    let mut edges: HashMap<(u32, u32), Vec<(usize, u32, u32)>> = HashMap::new();
+    let mut edges: HashMap<(u32, u32), Vec<(usize, u32, u32)>> = HashMap::default();
     for (t, tri) in unit.triangles.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (tri[k], tri[(k + 1) % 3]);
@@ -207,7 +207,7 @@ pub fn extrusion_target(unit: &Mesh, d: &Vector3<f64>) -> Target {
     }
     let bottom = unit.vertices.iter().map(|p| d.dot(&p.coords)).fold(f64::INFINITY, f64::min);
     let rows = ((top - bottom) / (3.0 * edge_len.max(1e-9))).ceil().clamp(2.0, 12.0) as usize;
-    let mut column: HashMap<u32, Vec<u32>> = HashMap::new();
+    let mut column: HashMap<u32, Vec<u32>> = HashMap::default();
     let mut keys: Vec<_> = edges.keys().copied().collect();
     keys.sort_unstable();
     for key in keys {

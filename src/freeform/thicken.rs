@@ -29,7 +29,7 @@ use super::refine::refine_near_boundaries;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
 use nalgebra::{Point3, Vector3};
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// Refinement stops at this many triangles (bounds memory and time on huge inputs).
 const MAX_REFINED_TRIANGLES: usize = 400_000;
@@ -605,7 +605,7 @@ impl<'a> PreparedTarget<'a> {
                 target.triangles.len(),
                 surface.triangles.len(),
                 shells.len(),
-                cache.as_ref().map_or("off".to_string(), |c| format!("{} points", c.cells.len())),
+                cache.as_ref().map_or("off".to_string(), |c| format!("over {} points", c.points())),
                 t0.elapsed().as_secs_f64() * 1e3
             );
         }
@@ -745,8 +745,24 @@ struct LatticeCache {
     /// Lattice index of the first point per axis.
     lo: [i64; 3],
     dims: [usize; 3],
-    /// Corner points then cell-centre points, each `dims` in x-major order.
-    cells: Vec<std::sync::OnceLock<Probe>>,
+    /// Blocks per axis (`dims` divided by [`CACHE_BLOCK`], rounded up).
+    blocks_per_axis: [usize; 3],
+    /// One slot per block of `CACHE_BLOCK`^3 corner points and their cell centres, x-major,
+    /// allocated the first time one of its points is asked for: shells probe only a band around
+    /// their patches, so the rest of the box is never stored (on the mug job, 30-37 % of it).
+    blocks: Vec<std::sync::OnceLock<Box<[std::sync::OnceLock<Probe>]>>>,
+}
+
+/// Lattice points per block edge of a [`LatticeCache`] (a block holds 2 * 4^3 probes, 3 KB).
+const CACHE_BLOCK: usize = 4;
+
+impl Drop for LatticeCache {
+    /// Under `AUTOCONNECT_TRACE`, tells how much of the box the shells needed.
+    fn drop(&mut self) {
+        if std::env::var_os("AUTOCONNECT_TRACE").is_some() {
+            eprintln!("[thicken] lattice cache: {} of {} points stored", self.stored_points(), self.points());
+        }
+    }
 }
 
 /// A cached distance query (see [`LatticeCache`]).
@@ -761,7 +777,7 @@ struct Probe {
     phi: f32,
 }
 
-/// Most lattice points a cache may hold (about 24 bytes each).
+/// Most lattice points a cache may cover (about 24 bytes each where probed).
 const MAX_CACHE_POINTS: usize = 12_000_000;
 
 impl LatticeCache {
@@ -776,13 +792,38 @@ impl LatticeCache {
         let lo = [0, 1, 2].map(|k| ((bounds.min[k] - grow) / h).floor() as i64);
         let hi = [0, 1, 2].map(|k| ((bounds.max[k] + grow) / h).ceil() as i64);
         let dims = [0, 1, 2].map(|k| (hi[k] - lo[k] + 1) as usize);
-        let n = 2 * dims[0] * dims[1] * dims[2];
-        if n > MAX_CACHE_POINTS {
+        if 2 * dims[0] * dims[1] * dims[2] > MAX_CACHE_POINTS {
             return None;
         }
-        let mut cells = Vec::with_capacity(n);
-        cells.resize_with(n, std::sync::OnceLock::new);
-        Some(LatticeCache { spacing: h, lo, dims, cells })
+        let blocks_per_axis = dims.map(|d| d.div_ceil(CACHE_BLOCK));
+        let mut blocks = Vec::new();
+        blocks.resize_with(blocks_per_axis.iter().product(), std::sync::OnceLock::new);
+        Some(LatticeCache { spacing: h, lo, dims, blocks_per_axis, blocks })
+    }
+
+    /// Points of the lattice the cache covers (corner points and cell centres).
+    fn points(&self) -> usize {
+        2 * self.dims.iter().product::<usize>()
+    }
+
+    /// Points whose block has been allocated so far.
+    fn stored_points(&self) -> usize {
+        self.blocks.iter().filter(|b| b.get().is_some()).count() * 2 * CACHE_BLOCK.pow(3)
+    }
+
+    /// The block slot and the index within the block of the point `i` (per-axis indices from
+    /// `lo`) of parity `odd` (0 corner, 1 cell centre), or `None` outside the cache.
+    fn locate(&self, i: [i64; 3], odd: usize) -> Option<(usize, usize)> {
+        let (mut block, mut within) = (0usize, 0usize);
+        for k in 0..3 {
+            if i[k] < 0 || i[k] as usize >= self.dims[k] {
+                return None;
+            }
+            let i = i[k] as usize;
+            block = block * self.blocks_per_axis[k] + i / CACHE_BLOCK;
+            within = within * CACHE_BLOCK + i % CACHE_BLOCK;
+        }
+        Some((block, odd * CACHE_BLOCK.pow(3) + within))
     }
 
     /// The cell of the lattice point within a millionth of a spacing of `p`, and that lattice
@@ -804,17 +845,16 @@ impl LatticeCache {
         if twice.iter().any(|t| t.rem_euclid(2) != odd) {
             return None;
         }
-        let mut idx = 0usize;
-        for k in 0..3 {
-            // A cell centre at i - 1/2 is stored under i.
-            let i = (twice[k] + odd).div_euclid(2) - self.lo[k];
-            if i < 0 || i as usize >= self.dims[k] {
-                return None;
-            }
-            idx = idx * self.dims[k] + i as usize;
-        }
+        // A cell centre at i - 1/2 is stored under i.
+        let i = [0, 1, 2].map(|k| (twice[k] + odd).div_euclid(2) - self.lo[k]);
+        let (block, within) = self.locate(i, odd as usize)?;
+        let block = self.blocks[block].get_or_init(|| {
+            let mut probes = Vec::new();
+            probes.resize_with(2 * CACHE_BLOCK.pow(3), std::sync::OnceLock::new);
+            probes.into_boxed_slice()
+        });
         let exact = Point3::from(Vector3::from(twice.map(|t| t as f64 * 0.5 * self.spacing)));
-        self.cells.get(odd as usize * self.dims[0] * self.dims[1] * self.dims[2] + idx).map(|c| (c, exact))
+        Some((&block[within], exact))
     }
 
     /// The nearest target triangle already found for a corner point of the lattice next to
@@ -824,15 +864,9 @@ impl LatticeCache {
         let base: [i64; 3] = [0, 1, 2].map(|k| (p[k] / self.spacing).round() as i64 - self.lo[k]);
         let steps = [[0, 0, 0], [0, 0, -1], [0, -1, 0], [-1, 0, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0]];
         steps.iter().find_map(|d| {
-            let mut idx = 0usize;
-            for k in 0..3 {
-                let i = base[k] + d[k];
-                if i < 0 || i as usize >= self.dims[k] {
-                    return None;
-                }
-                idx = idx * self.dims[k] + i as usize;
-            }
-            self.cells[idx].get().filter(|pr| pr.triangle != u32::MAX).map(|pr| pr.triangle as usize)
+            let (block, within) = self.locate([0, 1, 2].map(|k| base[k] + d[k]), 0)?;
+            let probe = self.blocks[block].get()?[within].get()?;
+            (probe.triangle != u32::MAX).then_some(probe.triangle as usize)
         })
     }
 
@@ -889,6 +923,9 @@ fn solidify_on(
                 // Sheets the mesher pinched onto one position are parted first, so the mesh is
                 // manifold by position as well as by index before edges are collapsed.
                 let mut m = drop_crumbs(&fine);
+                // The grid mesh is not needed past this point; its manifold copy is freed now
+                // rather than held through the decimation.
+                drop(fine);
                 unpinch(&mut m, 1e-3);
                 lap("crumbs dropped");
                 if let Some(why) = check_fine.and_then(|check| check(&untouched_faces(bvh, &m, opts.untouched_beyond_mm()))) {
@@ -989,7 +1026,7 @@ fn drop_crumbs(solid: &Solid) -> Mesh {
 /// they meet (two bodies touching, or one body's faces across a gap of zero width), where a move
 /// along the surface can carry one sheet through the other when the two touch tangentially.
 pub(crate) fn unpinch(mesh: &mut Mesh, offset: f64) {
-    let mut by_pos: HashMap<[u64; 3], Vec<u32>> = HashMap::new();
+    let mut by_pos: HashMap<[u64; 3], Vec<u32>> = HashMap::default();
     for (i, p) in mesh.vertices.iter().enumerate() {
         by_pos.entry(crate::mesh::position_key(p)).or_default().push(i as u32);
     }
@@ -1201,6 +1238,12 @@ mod tests {
         }
         assert!(cache.cell(&(corner + Vector3::new(0.1, 0.0, 0.0))).is_none(), "off the lattice");
         assert!(cache.cell(&Point3::new(300.0, 0.0, 0.0)).is_none(), "outside");
+        // Storage is taken a block at a time, only for blocks asked for: the corner and the
+        // centre next to it share one; a hint lookup elsewhere allocates nothing.
+        assert_eq!(cache.stored_points(), 2 * CACHE_BLOCK.pow(3));
+        assert!(cache.known_triangle_near(&Point3::new(-9.0, 4.0, 7.0)).is_none());
+        assert_eq!(cache.stored_points(), 2 * CACHE_BLOCK.pow(3));
+        assert!(cache.points() > 100 * cache.stored_points(), "{} points in all", cache.points());
     }
 
     /// Two cubes meeting along an edge (one mesh, manifold by index, four triangles on that edge
@@ -1229,7 +1272,7 @@ mod tests {
         }
         assert!(!crate::mesh::bvh::TriangleBvh::new(&m).self_intersecting().iter().any(|&x| x));
         let (ids, _) = m.position_ids();
-        let mut edges: HashMap<(u32, u32), usize> = HashMap::new();
+        let mut edges: HashMap<(u32, u32), usize> = HashMap::default();
         for t in &m.triangles {
             for k in 0..3 {
                 let (a, b) = (ids[t[k] as usize], ids[t[(k + 1) % 3] as usize]);

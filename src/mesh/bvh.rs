@@ -1156,14 +1156,24 @@ mod tests {
 
     #[test]
     fn a_hint_changes_how_soon_the_nearest_triangle_is_found_not_which() {
-        let m = crossing_meshes();
-        let tree = TriangleBvh::new(&m);
+        // As built, and turned and moved off the axes, where a point's distance to a box and to
+        // the triangle in it are rounded differently.
+        let turn = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.2).to_homogeneous();
+        let placed = nalgebra::Matrix4::new_translation(&V3::new(123.4, -56.7, 89.01)) * turn;
+        for (m, place) in [(crossing_meshes(), nalgebra::Matrix4::identity()), (crossing_meshes().transformed(&placed), placed)] {
+            hints_never_change_the_answer(&m, &place);
+        }
+    }
+
+    fn hints_never_change_the_answer(m: &Mesh, place: &nalgebra::Matrix4<f64>) {
+        let tree = TriangleBvh::new(m);
         let mut ties = 0;
         for i in 0..9 {
             for j in 0..9 {
                 for k in 0..9 {
                     // On a grid of quarter steps, so many points are equally near several faces.
                     let p = P3::new(-0.5 + 0.25 * i as f64, -0.5 + 0.25 * j as f64, -0.5 + 0.25 * k as f64);
+                    let p = place.transform_point(&p);
                     let plain = tree.nearest(&p, 1.5);
                     let close = (0..m.triangles.len()).filter(|&t| plain.as_ref().is_some_and(|n| {
                         let (q, _, _) = closest_on_triangle(&p, tree.tri(t));

@@ -5,7 +5,7 @@
 
 use super::Mesh;
 use serde::Serialize;
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// What [`inspect`] found in a mesh.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -86,7 +86,7 @@ pub fn inspect(mesh: &Mesh) -> MeshReport {
         .count();
     let (remap, nv) = mesh.position_ids();
     // Directed edge counts.
-    let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::new(); // undirected -> (forward, backward)
+    let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::default(); // undirected -> (forward, backward)
     let mut degenerate = 0;
     let tris: Vec<[u32; 3]> = mesh
         .triangles

@@ -13,7 +13,7 @@
 
 use super::Mesh;
 use nalgebra::Point3;
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 
 /// What [`for_writing`] changed, for tests and diagnostics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -57,7 +57,7 @@ pub fn for_writing_with_stats(mesh: &Mesh) -> (Mesh, CleanStats) {
     stats.collapsed_edges = n;
     let mesh = &collapsed_mesh;
     // 1. Round to f32 (+0.0 folds -0.0 into 0.0) and weld identical positions.
-    let mut ids: HashMap<[u32; 3], u32> = HashMap::with_capacity(mesh.vertices.len());
+    let mut ids: HashMap<[u32; 3], u32> = HashMap::with_capacity_and_hasher(mesh.vertices.len(), Default::default());
     let mut vertices: Vec<Point3<f64>> = Vec::with_capacity(mesh.vertices.len());
     let remap: Vec<u32> = mesh
         .vertices
@@ -195,7 +195,7 @@ pub fn remove_folded_spikes(mesh: &Mesh, bad: &[bool]) -> (Mesh, usize) {
             around[x as usize].push(i);
         }
     }
-    let mut faces: std::collections::HashSet<[u32; 3]> = mesh.triangles.iter().map(|t| sorted(*t)).collect();
+    let mut faces: crate::hashing::HashSet<[u32; 3]> = mesh.triangles.iter().map(|t| sorted(*t)).collect();
     let mut alive = vec![true; mesh.triangles.len()];
     let mut added = Vec::new();
     for v in 0..mesh.vertices.len() as u32 {
@@ -204,7 +204,7 @@ pub fn remove_folded_spikes(mesh: &Mesh, bad: &[bool]) -> (Mesh, usize) {
             continue;
         }
         // The edge opposite v in each fan triangle, in that triangle's direction.
-        let mut next: HashMap<u32, u32> = HashMap::new();
+        let mut next: HashMap<u32, u32> = HashMap::default();
         for &t in fan {
             let tri = mesh.triangles[t];
             let k = tri.iter().position(|&x| x == v).unwrap_or(0);
@@ -273,7 +273,7 @@ fn flip_slivers(v: &[Point3<f64>], tris: &mut [[u32; 3]], h: f64) -> (usize, usi
         if slivers.is_empty() {
             return (flipped, 0);
         }
-        let mut edge: HashMap<(u32, u32), usize> = HashMap::with_capacity(tris.len() * 3);
+        let mut edge: HashMap<(u32, u32), usize> = HashMap::with_capacity_and_hasher(tris.len() * 3, Default::default());
         for (i, t) in tris.iter().enumerate() {
             for k in 0..3 {
                 edge.insert((t[k], t[(k + 1) % 3]), i);
@@ -343,7 +343,7 @@ fn drop_duplicates(tris: &mut Vec<[u32; 3]>) -> usize {
             ([r[0], r[2], r[1]], -1)
         }
     };
-    let mut net: HashMap<[u32; 3], i32> = HashMap::with_capacity(tris.len());
+    let mut net: HashMap<[u32; 3], i32> = HashMap::with_capacity_and_hasher(tris.len(), Default::default());
     for t in tris.iter() {
         let (key, s) = canonical(t);
         *net.entry(key).or_insert(0) += s;
@@ -352,7 +352,7 @@ fn drop_duplicates(tris: &mut Vec<[u32; 3]>) -> usize {
         return 0;
     }
     let before = tris.len();
-    let mut kept: HashMap<[u32; 3], bool> = HashMap::new();
+    let mut kept: HashMap<[u32; 3], bool> = HashMap::default();
     tris.retain(|t| {
         let (key, s) = canonical(t);
         let n = net[&key];

@@ -97,7 +97,7 @@ impl Mesh {
     /// are. Used for connectivity where duplicated corners (STL soups, seams) must count as one
     /// vertex.
     pub fn position_ids(&self) -> (Vec<u32>, usize) {
-        let mut seen: std::collections::HashMap<[u64; 3], u32> = std::collections::HashMap::new();
+        let mut seen: crate::hashing::HashMap<[u64; 3], u32> = crate::hashing::HashMap::default();
         let ids = self
             .vertices
             .iter()
@@ -308,9 +308,9 @@ impl Mesh {
 
     /// Merges vertices closer than `tol` (grid hashing) and drops triangles that collapse.
     pub fn weld(&self, tol: f64) -> Mesh {
-        use std::collections::HashMap;
+        use crate::hashing::HashMap;
         let inv = if tol > 0.0 { 1.0 / tol } else { 1e9 };
-        let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::default();
         let mut remap = Vec::with_capacity(self.vertices.len());
         let mut verts: Vec<Point3<f64>> = Vec::new();
         for p in &self.vertices {

@@ -48,7 +48,7 @@ pub fn triangle_components(mesh: &super::Mesh) -> Vec<Vec<usize>> {
         sets.union(t[0], t[1]);
         sets.union(t[0], t[2]);
     }
-    let mut index_of_root: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut index_of_root: crate::hashing::HashMap<u32, usize> = crate::hashing::HashMap::default();
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, t) in mesh.triangles.iter().enumerate() {
         let root = sets.find(t[0]);

@@ -191,7 +191,7 @@ mod tests {
         for c in ('0'..='9').chain('A'..='Z').chain('a'..='z') {
             assert!(has_glyph(c), "missing {c}");
         }
-        let mut seen = std::collections::HashMap::new();
+        let mut seen = crate::hashing::HashMap::default();
         for (c, rows) in GLYPHS {
             assert!(seen.insert(rows.concat(), *c).is_none(), "glyph {c:?} is drawn twice");
         }

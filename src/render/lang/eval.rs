@@ -13,7 +13,7 @@ pub use super::scope::Env;
 use super::scope::{enclosing_children, lookup_function, lookup_module, lookup_var, ChildrenCtx, Frame};
 use super::value::{binary, negate, Closure, Value};
 use crate::render::csg::Csg;
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -105,7 +105,7 @@ impl Evaluator {
         Evaluator {
             echoes: Vec::new(),
             warnings: Vec::new(),
-            libs: HashMap::new(),
+            libs: HashMap::default(),
             loading: Vec::new(),
             root: Arc::new(root),
             depth: 0,
@@ -325,7 +325,7 @@ impl Evaluator {
     /// Evaluates the assignments of a statement list into `env` in OpenSCAD's order.
     fn assign_all(&mut self, stmts: &[Stmt], env: &Env, extra: &[(String, Expr)]) -> Result<(), ScadError> {
         let mut order: Vec<(&str, &Expr, &Loc)> = Vec::new();
-        let mut index: HashMap<&str, usize> = HashMap::new();
+        let mut index: HashMap<&str, usize> = HashMap::default();
         for s in stmts {
             if let StmtKind::Assign(name, e) = &s.kind {
                 match index.get(name.as_str()) {

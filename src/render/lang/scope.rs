@@ -3,7 +3,7 @@
 
 use super::ast::{FunctionDef, ModuleDef, Stmt, StmtKind};
 use super::value::Value;
-use std::collections::HashMap;
+use crate::hashing::HashMap;
 use std::sync::{Arc, Mutex};
 
 /// A shared scope frame.
@@ -39,8 +39,8 @@ impl Frame {
     pub fn new(parent: Option<Env>, dynamic: Option<Env>) -> Frame {
         Frame {
             vars: Mutex::new(Vec::new()),
-            functions: HashMap::new(),
-            modules: HashMap::new(),
+            functions: HashMap::default(),
+            modules: HashMap::default(),
             parent,
             dynamic,
             children: None,
