@@ -1098,103 +1098,141 @@ fn shell_level_set(
     let shift = Vector3::new(shift, 0.7 * shift, 0.4 * shift);
     let bounds = Aabb { min: bounds.min - grow - shift, max: bounds.max + grow };
     // On the shared lattice the distance queries of earlier shells are read back.
-    let bounds = cache.map_or(bounds, |c| c.snap(&bounds));
-    let mid = c + 0.5 * t;
-    // Near the patch boundary the region value comes from the blend in space (see
-    // `SurfaceRegion::in_space`): a weighted mean of nearby triangles' interpolants at points
-    // within `BLEND_REACH * d` of surface points within `(BLEND_REACH + 1) * d` of the nearest
-    // point (`d` its distance), so on a surface smooth at that scale it differs from the nearest
-    // point's value by at most `spread(d)`, the region's steepest gradient times that reach.
-    // Where the nearest value is that far above the layer term, or that far below zero, the
-    // blend cannot change the field's value (above) or its sign (below), and is skipped.
-    let spread = |d: f64| (2.0 * BLEND_REACH + 1.0) * region.max_gradient * d + res;
-    let blend_faces = region.blend_faces(object, &own.bvh);
-    // The field can only be positive within the blend's reach of a triangle touching the
-    // region; elsewhere (most of the box: the object's inside, the far side) it answers a
-    // constant negative value without any distance query.
-    let touching = (0..object.triangles.len()).filter(|&t| region.touches(t)).map(|t| {
-        let mut b = Aabb::empty();
-        object.corners(t).iter().for_each(|p| b.grow(p));
-        b
-    });
-    let active = ActiveCells::around(touching, &bounds, BLEND_REACH * reach + res, (0.5 * reach).max(2.0 * res));
-    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
-    let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
-    let counts: [AtomicU64; 7] = Default::default();
-    let count = |k: usize| {
+    let mut bounds = cache.map_or(bounds, |c| c.snap(&bounds));
+    // The box is sized by the layer around the touching triangles, but the region's blend can
+    // keep the field positive a little beyond it; the mesher closes the surface flat on the
+    // box's faces there. Any face the surface reaches is moved out by `reach` and the level set
+    // run again (the lattice cache answers the points already probed).
+    for growth in 0..=MAX_BOX_GROWTHS {
+        let mid = c + 0.5 * t;
+        // Near the patch boundary the region value comes from the blend in space (see
+        // `SurfaceRegion::in_space`): a weighted mean of nearby triangles' interpolants at points
+        // within `BLEND_REACH * d` of surface points within `(BLEND_REACH + 1) * d` of the nearest
+        // point (`d` its distance), so on a surface smooth at that scale it differs from the nearest
+        // point's value by at most `spread(d)`, the region's steepest gradient times that reach.
+        // Where the nearest value is that far above the layer term, or that far below zero, the
+        // blend cannot change the field's value (above) or its sign (below), and is skipped.
+        let spread = |d: f64| (2.0 * BLEND_REACH + 1.0) * region.max_gradient * d + res;
+        let blend_faces = region.blend_faces(object, &own.bvh);
+        // The field can only be positive within the blend's reach of a triangle touching the
+        // region; elsewhere (most of the box: the object's inside, the far side) it answers a
+        // constant negative value without any distance query.
+        let touching = (0..object.triangles.len()).filter(|&t| region.touches(t)).map(|t| {
+            let mut b = Aabb::empty();
+            object.corners(t).iter().for_each(|p| b.grow(p));
+            b
+        });
+        let active = ActiveCells::around(touching, &bounds, BLEND_REACH * reach + res, (0.5 * reach).max(2.0 * res));
+        use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+        let trace = std::env::var_os("AUTOCONNECT_TRACE").is_some();
+        let counts: [AtomicU64; 7] = Default::default();
+        let count = |k: usize| {
+            if trace {
+                counts[k].fetch_add(1, Relaxed);
+            }
+        };
+        let field = |q: [f64; 3]| -> f64 {
+            count(0);
+            let p = Point3::new(q[0], q[1], q[2]);
+            if !active.contains(&p) {
+                return -margin;
+            }
+            count(1);
+            // The target's nearest point within reach, its side and the boundary distance: shared
+            // by every shell on this target (candidate-independent), so cached on the lattice.
+            let probe = |p: &Point3<f64>| -> Probe {
+                let hint = cache.and_then(|c| c.known_triangle_near(p));
+                match dist.bvh.nearest_hinted(p, reach, hint) {
+                    None => Probe { triangle: u32::MAX, bary: [0.0; 2], distance: 0.0, phi: 0.0 },
+                    Some(n) => Probe {
+                        triangle: n.triangle as u32,
+                        bary: [n.bary[0] as f32, n.bary[1] as f32],
+                        distance: n.distance as f32,
+                        phi: if dist.is_outside(p, &n) { dist.distance(p, &n) as f32 } else { f32::NAN },
+                    },
+                }
+            };
+            let pr = match cache.and_then(|c| c.cell(&p)) {
+                Some((cell, lattice_point)) => *cell.get_or_init(|| {
+                    count(5);
+                    probe(&lattice_point)
+                }),
+                None => {
+                    count(6);
+                    probe(&p)
+                }
+            };
+            if pr.triangle == u32::MAX {
+                return -margin;
+            }
+            let (b0, b1) = (pr.bary[0] as f64, pr.bary[1] as f64);
+            let corners = source.corners(pr.triangle as usize);
+            let point = Point3::from(corners[0].coords * b0 + corners[1].coords * b1 + corners[2].coords * (1.0 - b0 - b1));
+            let (triangle, bary) = own.locate(pr.triangle as usize, &point);
+            let n = Nearest { point, triangle, bary, distance: pr.distance as f64, feature: crate::mesh::bvh::Feature::Face };
+            count(2);
+            let g = region.at(n.triangle, &n.bary);
+            let spread = spread(n.distance);
+            if g + spread <= -margin {
+                // Outside the patch by more than the blend can move: negative whatever the layer.
+                return g;
+            }
+            count(3);
+            if pr.phi.is_nan() {
+                // Inside: the layer term is below -clearance whatever the exact depth, and only the
+                // sign matters to the mesher's root finding here.
+                return -c - n.distance;
+            }
+            let phi = pr.phi as f64;
+            let layer = 0.5 * t - (phi - mid).abs();
+            if layer <= -margin || g - spread >= layer {
+                return layer;
+            }
+            count(4);
+            layer.min(region.in_space(&blend_faces, &p, &n))
+        };
+        let solid = Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm));
         if trace {
-            counts[k].fetch_add(1, Relaxed);
+            let c: Vec<u64> = counts.iter().map(|c| c.load(Relaxed)).collect();
+            eprintln!(
+                "[thicken] field calls {} / active {} / near target {} / near patch {} / blended {} / new lattice probes {} / off the lattice {}",
+                c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+            );
         }
-    };
-    let field = |q: [f64; 3]| -> f64 {
-        count(0);
-        let p = Point3::new(q[0], q[1], q[2]);
-        if !active.contains(&p) {
-            return -margin;
+        let solid = solid?;
+        let reached = box_faces_reached(&solid.to_mesh(), &bounds, 1e-6 * res);
+        if trace {
+            eprintln!("[thicken] level-set box faces reached (-x -y -z +x +y +z): {reached:?}");
         }
-        count(1);
-        // The target's nearest point within reach, its side and the boundary distance: shared
-        // by every shell on this target (candidate-independent), so cached on the lattice.
-        let probe = |p: &Point3<f64>| -> Probe {
-            let hint = cache.and_then(|c| c.known_triangle_near(p));
-            match dist.bvh.nearest_hinted(p, reach, hint) {
-                None => Probe { triangle: u32::MAX, bary: [0.0; 2], distance: 0.0, phi: 0.0 },
-                Some(n) => Probe {
-                    triangle: n.triangle as u32,
-                    bary: [n.bary[0] as f32, n.bary[1] as f32],
-                    distance: n.distance as f32,
-                    phi: if dist.is_outside(p, &n) { dist.distance(p, &n) as f32 } else { f32::NAN },
-                },
+        if growth == MAX_BOX_GROWTHS || !reached.iter().any(|&r| r) {
+            return Ok(solid);
+        }
+        for k in 0..3 {
+            if reached[k] {
+                bounds.min[k] -= reach;
             }
-        };
-        let pr = match cache.and_then(|c| c.cell(&p)) {
-            Some((cell, lattice_point)) => *cell.get_or_init(|| {
-                count(5);
-                probe(&lattice_point)
-            }),
-            None => {
-                count(6);
-                probe(&p)
+            if reached[k + 3] {
+                bounds.max[k] += reach;
             }
-        };
-        if pr.triangle == u32::MAX {
-            return -margin;
         }
-        let (b0, b1) = (pr.bary[0] as f64, pr.bary[1] as f64);
-        let corners = source.corners(pr.triangle as usize);
-        let point = Point3::from(corners[0].coords * b0 + corners[1].coords * b1 + corners[2].coords * (1.0 - b0 - b1));
-        let (triangle, bary) = own.locate(pr.triangle as usize, &point);
-        let n = Nearest { point, triangle, bary, distance: pr.distance as f64, feature: crate::mesh::bvh::Feature::Face };
-        count(2);
-        let g = region.at(n.triangle, &n.bary);
-        let spread = spread(n.distance);
-        if g + spread <= -margin {
-            // Outside the patch by more than the blend can move: negative whatever the layer.
-            return g;
-        }
-        count(3);
-        if pr.phi.is_nan() {
-            // Inside: the layer term is below -clearance whatever the exact depth, and only the
-            // sign matters to the mesher's root finding here.
-            return -c - n.distance;
-        }
-        let phi = pr.phi as f64;
-        let layer = 0.5 * t - (phi - mid).abs();
-        if layer <= -margin || g - spread >= layer {
-            return layer;
-        }
-        count(4);
-        layer.min(region.in_space(&blend_faces, &p, &n))
-    };
-    let solid = Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm));
-    if trace {
-        let c: Vec<u64> = counts.iter().map(|c| c.load(Relaxed)).collect();
-        eprintln!(
-            "[thicken] field calls {} / active {} / near target {} / near patch {} / blended {} / new lattice probes {} / off the lattice {}",
-            c[0], c[1], c[2], c[3], c[4], c[5], c[6]
-        );
+        bounds = cache.map_or(bounds, |c| c.snap(&bounds));
     }
-    Ok(solid?)
+    unreachable!("the last growth returns")
+}
+
+/// Times a shell's level-set box may grow where the surface reaches it (see `shell_level_set`).
+const MAX_BOX_GROWTHS: usize = 3;
+
+/// Which faces of `bounds` (-x, -y, -z, +x, +y, +z) have a vertex of `mesh` within `tol`.
+fn box_faces_reached(mesh: &Mesh, bounds: &Aabb, tol: f64) -> [bool; 6] {
+    let mut reached = [false; 6];
+    for v in &mesh.vertices {
+        for k in 0..3 {
+            reached[k] |= (v[k] - bounds.min[k]).abs() <= tol;
+            reached[k + 3] |= (v[k] - bounds.max[k]).abs() <= tol;
+        }
+    }
+    reached
 }
 
 #[cfg(test)]
@@ -1244,6 +1282,20 @@ mod tests {
         assert!(cache.known_triangle_near(&Point3::new(-9.0, 4.0, 7.0)).is_none());
         assert_eq!(cache.stored_points(), 2 * CACHE_BLOCK.pow(3));
         assert!(cache.points() > 100 * cache.stored_points(), "{} points in all", cache.points());
+    }
+
+    /// A surface closed flat on the level-set box is seen on each face it lies on, and only there.
+    #[test]
+    fn box_faces_reached_names_the_faces_a_mesh_lies_on() {
+        let cube = crate::manifold::Solid::cube([2.0, 3.0, 4.0], false).unwrap().to_mesh();
+        let own = cube.bbox();
+        assert_eq!(box_faces_reached(&cube, &own, 1e-9), [true; 6]);
+        let mut taller = own;
+        taller.max.z += 1.0;
+        taller.min.x -= 0.5;
+        assert_eq!(box_faces_reached(&cube, &taller, 1e-9), [false, true, true, true, true, false]);
+        let wide = Aabb { min: own.min - Vector3::repeat(0.1), max: own.max + Vector3::repeat(0.1) };
+        assert_eq!(box_faces_reached(&cube, &wide, 1e-9), [false; 6]);
     }
 
     /// Two cubes meeting along an edge (one mesh, manifold by index, four triangles on that edge
