@@ -1102,7 +1102,9 @@ fn shell_level_set(
     // The box is sized by the layer around the touching triangles, but the region's blend can
     // keep the field positive a little beyond it; the mesher closes the surface flat on the
     // box's faces there. Any face the surface reaches is moved out by `reach` and the level set
-    // run again (the lattice cache answers the points already probed).
+    // run again (the lattice cache answers the points already probed). The triangles the blend
+    // sums over do not depend on the box, so they are found once.
+    let blend_faces = region.blend_faces(object, &own.bvh);
     for growth in 0..=MAX_BOX_GROWTHS {
         let mid = c + 0.5 * t;
         // Near the patch boundary the region value comes from the blend in space (see
@@ -1113,7 +1115,6 @@ fn shell_level_set(
         // Where the nearest value is that far above the layer term, or that far below zero, the
         // blend cannot change the field's value (above) or its sign (below), and is skipped.
         let spread = |d: f64| (2.0 * BLEND_REACH + 1.0) * region.max_gradient * d + res;
-        let blend_faces = region.blend_faces(object, &own.bvh);
         // The field can only be positive within the blend's reach of a triangle touching the
         // region; elsewhere (most of the box: the object's inside, the far side) it answers a
         // constant negative value without any distance query.
