@@ -48,6 +48,7 @@ pub mod geodesic;
 pub mod growth;
 pub mod holdability;
 pub mod hull;
+pub mod level_set;
 pub(crate) mod keepout;
 pub mod lp;
 pub mod nearest;
