@@ -1,32 +1,42 @@
-//! Narrow-band marching tetrahedra: the solid where a field is positive, meshed on a
-//! body-centred cubic lattice while evaluating the field only at the lattice points inside
-//! the solid and at their neighbours, never over a whole box.
+//! Narrow-band sampling of a level set on a body-centred cubic lattice: the field is
+//! evaluated only at the lattice points inside the solid (`field > 0`) and at their
+//! neighbours, never over a whole box.
 //!
 //! ```text
 //!   seeds ──> lattice points with field > 0 ──flood──> every inside point + its 14 neighbours
-//!         ──> one vertex per edge that changes sign (root-found) ──> 1 or 2 triangles per
-//!             tetrahedron the surface crosses
+//!     ├─> Band::sample: manifold's mesher reads the values back (what thickening uses)
+//!     └─> mesh_level_set: one vertex per sign-changing edge (root-found), 1-2 triangles per
+//!         tetrahedron the surface crosses (a mesher of our own, complete but not used yet)
 //! ```
 //!
 //! The lattice is the one manifold's level set samples: with `h` the spacing, its points are
 //! `origin + h/2 * (a, b, c)` with `a, b, c` all even (cell corners) or all odd (cell centres).
 //! Each point has 14 neighbours: the 8 of the other kind at `(±1, ±1, ±1)` and the 6 of its own
-//! kind at two steps along an axis. Space is cut into tetrahedra, four around every axis edge
-//! between two corners, each with the two corners and two consecutive cell centres of the ring
-//! around that edge, so every tetrahedron has exactly one corner-to-corner edge and is met once.
-//! Every surface edge lies in a face shared by two tetrahedra, so the mesh is closed and
-//! manifold by construction, and its triangles stay inside their tetrahedra, so it does not
-//! cross itself.
+//! kind at two steps along an axis; these are exactly the edges of the lattice's tetrahedra
+//! (four round every axis edge between two corners, each with the two corners and two
+//! consecutive cell centres of the ring round that edge).
 //!
-//! The flood starts from seed points the caller knows to lie in the solid (or near it: each is
-//! replaced by its nearest corner and cell centre) and spreads through inside points only, so
-//! a connected piece of the solid with no seed is not found. Thickening seeds every shell
-//! triangle, and pieces smaller than one are crumbs it drops anyway.
+//! A marching-tetrahedra mesher only places vertices on edges with an inside end, and reads
+//! only the two ends' values there; everywhere else only the sign matters. So once the flood
+//! has evaluated every inside point and its neighbours, the rest of the lattice can answer a
+//! constant outside value and the mesh comes out the same ([`Band::sample`]; test
+//! `manifolds_mesher_reading_the_band_builds_what_it_builds_from_the_whole_field`).
 //!
-//! The work is proportional to the solid's volume in cells, where meshing a box costs its whole
-//! volume: on a shell a few cells thick that is a fifth of the box or less, and the evaluations
-//! skipped are the costly ones near the object. Each wave of the flood and the root finding
-//! are evaluated in parallel; the result does not depend on the number of threads.
+//! The flood starts from seed points the caller knows to lie in the solid (each is replaced by
+//! its nearest corner and cell centre) and spreads through inside points only, so a connected
+//! piece of the solid with no seed is not found. Thickening seeds the middle of the layer over
+//! every corner and centre of every shell triangle; on the mug job the pieces left out were 48
+//! lattice points in all, each next to a shell's surface.
+//!
+//! The work is proportional to the solid's volume in cells, where sampling its box costs the
+//! whole box. Each wave of the flood is evaluated in parallel; the result does not depend on
+//! the number of threads.
+//!
+//! [`mesh_level_set`] meshes the band itself (closed and manifold by construction: every
+//! surface edge lies in a face shared by two tetrahedra). Measured on the mug job it gave
+//! 1.5-2.3 times manifold's triangles (manifold moves lattice points near the surface onto it
+//! and merges their vertices), and the decimation after it took five times as long, so
+//! thickening keeps manifold's mesher and uses the band only to sample.
 
 use crate::hashing::IntegerMap;
 use crate::mesh::{Aabb, Mesh};
@@ -170,6 +180,104 @@ fn value(field: &(dyn Fn(&Point3<f64>) -> f64 + Sync), p: &Point3<f64>) -> f64 {
     }
 }
 
+/// The lattice points a flood from seeds evaluated (see the module docs): every point inside
+/// the solid that a seed reaches and every neighbour of one, with the field's value there.
+pub struct Band {
+    grid: Grid,
+    values: IntegerMap<u64, f64>,
+    /// The inside points, in the order found.
+    inside: Vec<Index>,
+    /// Which faces of the box (-x, -y, -z, +x, +y, +z) an inside point's neighbour lay beyond.
+    pub box_faces_reached: [bool; 6],
+    /// Field evaluations at lattice points.
+    pub lattice_evaluations: usize,
+}
+
+/// What a [`Band`] knows of a point (see [`Band::sample`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sample {
+    /// A lattice point the flood evaluated, and the field there.
+    Known(f64),
+    /// A lattice point the flood did not reach: outside the solid, and no neighbour of it
+    /// inside (or in a piece of the solid with no seed).
+    Away,
+    /// Not a lattice point.
+    OffLattice,
+}
+
+impl Band {
+    /// Floods the solid `field > 0` on `lattice` from `seeds`: each seed's nearest corner and
+    /// cell centre, then every neighbour of every inside point in the box (neighbours beyond the
+    /// box are evaluated but count as outside), wave by wave, each wave evaluated in parallel.
+    pub fn flood(field: &(dyn Fn(&Point3<f64>) -> f64 + Sync), lattice: &Lattice, seeds: &[Point3<f64>]) -> Result<Band, LevelSetError> {
+        let grid = Grid::new(lattice)?;
+        let mut band = Band { values: IntegerMap::default(), inside: Vec::new(), box_faces_reached: [false; 6], lattice_evaluations: 0, grid };
+        let grid = &band.grid;
+        let mut wave: Vec<Index> = seeds.iter().flat_map(|p| grid.nearest(p)).filter(|i| grid.inside(i)).collect();
+        wave.sort_unstable();
+        wave.dedup();
+        while !wave.is_empty() {
+            let found: Vec<f64> = wave.par_iter().map(|i| value(field, &grid.position(i))).collect();
+            band.lattice_evaluations += wave.len();
+            let mut next: Vec<Index> = Vec::new();
+            for (i, v) in wave.iter().zip(found) {
+                band.values.insert(grid.key(i), v);
+                if v > 0.0 && grid.inside(i) {
+                    band.inside.push(*i);
+                    for d in &NEIGHBOURS {
+                        let n = add(i, d);
+                        if !grid.inside(&n) {
+                            for k in 0..3 {
+                                band.box_faces_reached[k] |= n[k] < grid.lo[k];
+                                band.box_faces_reached[k + 3] |= n[k] > grid.hi[k];
+                            }
+                        }
+                        if !band.values.contains_key(&grid.key(&n)) {
+                            next.push(n);
+                        }
+                    }
+                }
+            }
+            next.sort_unstable();
+            next.dedup();
+            wave = next;
+        }
+        Ok(band)
+    }
+
+    /// The box round the inside points, `None` when there are none.
+    pub fn inside_bounds(&self) -> Option<Aabb> {
+        let mut b = Aabb::empty();
+        self.inside.iter().for_each(|i| b.grow(&self.grid.position(i)));
+        (!b.is_empty()).then_some(b)
+    }
+
+    /// Lattice points inside the solid.
+    pub fn inside_points(&self) -> usize {
+        self.inside.len()
+    }
+
+    /// What the flood found at `p` (a lattice point when within 1e-9 half spacings of one).
+    pub fn sample(&self, p: &Point3<f64>) -> Sample {
+        let mut i = [0i32; 3];
+        for k in 0..3 {
+            let r = (p[k] - self.grid.origin[k]) / self.grid.half;
+            let round = r.round();
+            if (r - round).abs() > 1e-9 || !(round.abs() < f64::from(1u32 << (KEY_BITS - 1))) {
+                return Sample::OffLattice;
+            }
+            i[k] = round as i32;
+        }
+        if i[1].rem_euclid(2) != i[0].rem_euclid(2) || i[2].rem_euclid(2) != i[0].rem_euclid(2) {
+            return Sample::OffLattice;
+        }
+        if (0..3).any(|k| i[k] < self.grid.lo[k] - 2 || i[k] > self.grid.hi[k] + 2) {
+            return Sample::Away;
+        }
+        self.values.get(&self.grid.key(&i)).map_or(Sample::Away, |&v| Sample::Known(v))
+    }
+}
+
 /// Meshes the solid where `field > 0` on `lattice`, flooding from `seeds` (see the module
 /// docs), with every vertex within `tolerance` mm of the surface along its lattice edge
 /// (root finding; a non-positive tolerance interpolates linearly between the edge's ends).
@@ -179,45 +287,15 @@ pub fn mesh_level_set(
     seeds: &[Point3<f64>],
     tolerance: f64,
 ) -> Result<LevelSetMesh, LevelSetError> {
-    let grid = Grid::new(lattice)?;
-    let mut out = LevelSetMesh::default();
-    // Every point evaluated, and the inside ones in the order found.
-    let mut values: IntegerMap<u64, f64> = IntegerMap::default();
-    let mut inside: Vec<Index> = Vec::new();
-    let mut wave: Vec<Index> = seeds.iter().flat_map(|p| grid.nearest(p)).filter(|i| grid.inside(i)).collect();
-    wave.sort_unstable();
-    wave.dedup();
-    while !wave.is_empty() {
-        let found: Vec<f64> = wave.par_iter().map(|i| value(field, &grid.position(i))).collect();
-        out.lattice_evaluations += wave.len();
-        let mut next: Vec<Index> = Vec::new();
-        for (i, v) in wave.iter().zip(found) {
-            values.insert(grid.key(i), v);
-            if v > 0.0 {
-                inside.push(*i);
-                for d in &NEIGHBOURS {
-                    let n = add(i, d);
-                    if !grid.inside(&n) {
-                        for k in 0..3 {
-                            out.box_faces_reached[k] |= n[k] < grid.lo[k];
-                            out.box_faces_reached[k + 3] |= n[k] > grid.hi[k];
-                        }
-                    } else if !values.contains_key(&grid.key(&n)) {
-                        next.push(n);
-                    }
-                }
-            }
-        }
-        next.sort_unstable();
-        next.dedup();
-        wave = next;
-    }
+    let band = Band::flood(field, lattice, seeds)?;
+    let (grid, values, inside) = (&band.grid, &band.values, &band.inside);
+    let mut out = LevelSetMesh { box_faces_reached: band.box_faces_reached, lattice_evaluations: band.lattice_evaluations, ..Default::default() };
     out.inside_points = inside.len();
     let is_inside = |i: &Index| grid.inside(i) && values.get(&grid.key(i)).is_some_and(|&v| v > 0.0);
 
     // One vertex per edge from an inside point to an outside one.
     let mut crossings: Vec<(Index, Index)> = Vec::new();
-    for i in &inside {
+    for i in inside {
         for d in &NEIGHBOURS {
             let n = add(i, d);
             if !is_inside(&n) {
@@ -465,5 +543,38 @@ mod tests {
         let (a, b) = (run(1), run(3));
         assert_eq!(a.triangles, b.triangles);
         assert_eq!(a.vertices, b.vertices);
+    }
+
+    #[test]
+    fn manifolds_mesher_reading_the_band_builds_what_it_builds_from_the_whole_field() {
+        let f = |p: &Point3<f64>| {
+            let a = 3.0 - (p - Point3::new(-3.0, 0.0, 0.0)).norm();
+            let b = 2.0 - (p - Point3::new(3.0, 0.5, 0.0)).norm();
+            let neck = 0.7 - (p.y * p.y + p.z * p.z).sqrt();
+            a.max(b).max(neck.min(3.5 - p.x.abs()))
+        };
+        let h = 0.25;
+        let bounds = Aabb { min: Point3::new(-8.0, -5.0, -5.0), max: Point3::new(7.0, 5.0, 5.0) };
+        let band = Band::flood(&f, &Lattice { origin: Point3::origin(), spacing: h, bounds }, &[Point3::new(-3.0, 0.0, 0.0)]).unwrap();
+        let evaluated = band.lattice_evaluations;
+        assert!(evaluated < 2 * 61 * 41 * 41 / 3, "{evaluated} points evaluated");
+        assert_eq!(band.box_faces_reached, [false; 6]);
+        // Meshed only round what the flood found (a spacing beyond it), on the same lattice.
+        let inside = band.inside_bounds().unwrap();
+        let snap = |x: f64, up: bool| if up { (x / h).ceil() * h } else { (x / h).floor() * h };
+        let mesh_box = Aabb { min: inside.min.map(|x| snap(x - h, false)), max: inside.max.map(|x| snap(x + h, true)) };
+        let read = |q: [f64; 3]| match band.sample(&Point3::new(q[0], q[1], q[2])) {
+            Sample::Known(v) => v,
+            Sample::Away => -1.0,
+            Sample::OffLattice => f(&Point3::new(q[0], q[1], q[2])),
+        };
+        let banded = crate::manifold::Solid::level_set_within(read, mesh_box, h, 0.0, 1e-3).unwrap().to_mesh();
+        let whole = crate::manifold::Solid::level_set_within(|q| f(&Point3::new(q[0], q[1], q[2])), bounds, h, 0.0, 1e-3).unwrap().to_mesh();
+        assert_eq!(banded.triangles.len(), whole.triangles.len());
+        let (a, b) = (banded.volume(), whole.volume());
+        assert!((a - b).abs() < 1e-9 * b, "{a} against {b} mm^3");
+        assert!(matches!(band.sample(&Point3::new(0.1, 0.0, 0.0)), Sample::OffLattice));
+        assert!(matches!(band.sample(&Point3::new(-3.0, 0.0, 0.0)), Sample::Known(v) if (v - 3.0).abs() < 1e-12));
+        assert_eq!(band.sample(&Point3::new(-7.5, 4.5, 4.5)), Sample::Away);
     }
 }

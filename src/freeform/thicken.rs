@@ -25,6 +25,7 @@ use crate::mesh::bvh::{closest_on_triangle, Nearest, TriangleBvh};
 use super::decimate::{decimate_clear_of, DecimateOptions};
 use super::distance::{ActiveCells, TargetDistance};
 use super::keepout;
+use super::level_set::{Band, Lattice, Sample};
 use super::refine::refine_near_boundaries;
 use crate::manifold::{ManifoldError, Solid};
 use crate::mesh::{Aabb, Mesh};
@@ -375,7 +376,16 @@ impl SurfaceRegion {
         let reach = BLEND_REACH * d0;
         let inv_reach4 = reach.powi(-4);
         let (mut sw, mut swg) = (0.0, 0.0);
-        faces.bvh.for_each_slot_within(p, reach, |slot, q, d2| {
+        let r2 = reach * reach;
+        // A triangle contributes only when `p` lies in front of its plane, nearer than the
+        // reach: both read from the plane (the closest point lies in it), before that point is
+        // computed.
+        let in_front = |slot: usize| {
+            let face = &faces.faces[slot];
+            let facing = face.normal.dot(&(p - face.first_corner));
+            facing > 0.0 && facing * facing < r2
+        };
+        faces.bvh.for_each_slot_within_where(p, reach, in_front, |slot, q, d2| {
             let face = &faces.faces[slot];
             // The cosine's sign and square, and the falloff, from the squared distance alone
             // (no root or division per triangle beyond these).
@@ -1105,6 +1115,18 @@ fn shell_level_set(
     // run again (the lattice cache answers the points already probed). The triangles the blend
     // sums over do not depend on the box, so they are found once.
     let blend_faces = region.blend_faces(object, &own.bvh);
+    // The narrow band's flood starts in the middle of the layer over every triangle touching
+    // the region, on both sides (an extrusion target's normals need not face out of its swept
+    // region); a piece of the solid over none of them would be under a triangle's size, a crumb.
+    let seeds: Vec<Point3<f64>> = (0..object.triangles.len())
+        .filter(|&tri| region.touches(tri))
+        .flat_map(|tri| {
+            let [a, b, cc] = object.corners(tri);
+            let centre = Point3::from((a.coords + b.coords + cc.coords) / 3.0);
+            let n = (b - a).cross(&(cc - a)).try_normalize(1e-300).unwrap_or_else(Vector3::zeros) * (c + 0.5 * t);
+            [centre, a, b, cc].into_iter().flat_map(move |q| [q + n, q - n])
+        })
+        .collect();
     for growth in 0..=MAX_BOX_GROWTHS {
         let mid = c + 0.5 * t;
         // Near the patch boundary the region value comes from the blend in space (see
@@ -1192,7 +1214,46 @@ fn shell_level_set(
             count(4);
             layer.min(region.in_space(&blend_faces, &p, &n))
         };
-        let solid = Solid::level_set_within(field, bounds, res, 0.0, vertex_tolerance(opts.clearance_mm));
+        // On the cache's lattice (the world lattice manifold's grid lands on exactly when its box
+        // is snapped to it) the field is first evaluated only where it matters: a flood from the
+        // seeds through the points inside the solid and their neighbours ([`Band`]). The mesher
+        // then meshes only the box round what the flood found, reading its values back, and gets
+        // the constant outside value at the points the flood did not reach: it places vertices
+        // only on edges with an inside end, from both ends' values, so that changes nothing it
+        // builds (pieces of the solid no seed reaches are left out; see `level_set`). Off the
+        // cache's lattice (the shifted grids) the whole box is sampled as before.
+        let (band, mesh_box) = match cache {
+            Some(cache) => {
+                let at = |p: &Point3<f64>| field([p.x, p.y, p.z]);
+                let band = Band::flood(&at, &Lattice { origin: Point3::origin(), spacing: res, bounds }, &seeds)
+                    .map_err(|e| SolidError::NotPrintable(e.to_string()))?;
+                // One spacing round the inside points: every neighbour of one lies in the box or
+                // its half-cell padding, where the mesher reads the flood's values unchanged.
+                let Some(inside) = band.inside_bounds() else {
+                    return Err(SolidError::Vanished { smoothing: opts.smoothing });
+                };
+                let step = Vector3::repeat(res);
+                let grown = cache.snap(&Aabb { min: inside.min - step, max: inside.max + step });
+                let mesh_box = Aabb { min: grown.min.sup(&bounds.min), max: grown.max.inf(&bounds.max) };
+                if trace {
+                    eprintln!(
+                        "[thicken] narrow band: {} lattice points evaluated, {} inside; meshed in {:?} of {:?}",
+                        band.lattice_evaluations,
+                        band.inside_points(),
+                        mesh_box.size().map(|x| (x / res).round() as i64),
+                        bounds.size().map(|x| (x / res).round() as i64)
+                    );
+                }
+                (Some(band), mesh_box)
+            }
+            None => (None, bounds),
+        };
+        let banded = |q: [f64; 3]| match band.as_ref().map(|b| b.sample(&Point3::new(q[0], q[1], q[2]))) {
+            Some(Sample::Known(v)) => v,
+            Some(Sample::Away) => -margin,
+            Some(Sample::OffLattice) | None => field(q),
+        };
+        let solid = Solid::level_set_within(banded, mesh_box, res, 0.0, vertex_tolerance(opts.clearance_mm));
         if trace {
             let c: Vec<u64> = counts.iter().map(|c| c.load(Relaxed)).collect();
             eprintln!(
@@ -1201,7 +1262,7 @@ fn shell_level_set(
             );
         }
         let solid = solid?;
-        let reached = box_faces_reached(&solid.to_mesh(), &bounds, 1e-6 * res);
+        let reached = box_faces_reached(&solid.to_mesh(), &mesh_box, 1e-6 * res);
         if trace {
             eprintln!("[thicken] level-set box faces reached (-x -y -z +x +y +z): {reached:?}");
         }

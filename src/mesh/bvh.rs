@@ -592,7 +592,13 @@ impl TriangleBvh {
     /// [`Self::for_each_within`] naming each triangle by its position in the leaf order
     /// ([`Self::leaf_order`]) instead of its mesh index: data per triangle stored in that order
     /// is read in memory order, a leaf's triangles next to each other.
-    pub fn for_each_slot_within(&self, p: &P3, radius: f64, mut f: impl FnMut(usize, &P3, f64)) {
+    pub fn for_each_slot_within(&self, p: &P3, radius: f64, f: impl FnMut(usize, &P3, f64)) {
+        self.for_each_slot_within_where(p, radius, |_| true, f)
+    }
+
+    /// [`Self::for_each_slot_within`] over the slots `wanted` accepts only, asked before the
+    /// closest point is computed (a cheap test, such as a plane's side, saves that work).
+    pub fn for_each_slot_within_where(&self, p: &P3, radius: f64, wanted: impl Fn(usize) -> bool, mut f: impl FnMut(usize, &P3, f64)) {
         if self.nodes.is_empty() {
             return;
         }
@@ -606,6 +612,9 @@ impl TriangleBvh {
             }
             if node.count > 0 {
                 for s in node.start as usize..(node.start + node.count) as usize {
+                    if !wanted(s) {
+                        continue;
+                    }
                     let (q, _, _) = closest_on_triangle(p, &self.tris[s]);
                     let dd = (q - p).norm_squared();
                     if dd < r2 {
