@@ -161,7 +161,7 @@ impl MeshEngine {
 }
 
 fn main() -> ExitCode {
-    autoconnect::manifold::share_one_allocator_arena();
+    autoconnect::manifold::tune_allocator();
     let cli = Cli::parse();
     use autoconnect::commands as c;
     let result = match cli.command {

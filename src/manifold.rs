@@ -1082,19 +1082,27 @@ impl Section {
     }
 }
 
-/// Makes the C allocator (glibc's malloc, which manifold's C++ and our Rust both use) keep one
-/// arena for all threads instead of one per thread, up to eight per core. The level set, the
-/// decimation and the checks free a few hundred MB per shell on worker threads; held in separate
-/// arenas, those pages were not reused by the other threads and the mug job's peak grew with
-/// every shell (mug job: 682-699 MB peak, with one arena 590-614 MB in the same time).
+/// Tunes the C allocator (glibc's malloc, which manifold's C++ and our Rust both use) so the
+/// memory a shell frees is given back:
+/// * one arena for all threads instead of one per thread, up to eight per core. The level set,
+///   the decimation and the checks free a few hundred MB per shell on worker threads; held in
+///   separate arenas, those pages were not reused by the other threads and the mug job's peak
+///   grew with every shell (682-699 MB peak, with one arena 590-614 MB in the same time);
+/// * blocks of 1 MiB and more always mapped on their own, so freeing one returns it to the
+///   system. By default glibc raises that threshold to the largest block freed so far (up to
+///   32 MiB), after which the level sets' and meshes' big arrays come from the heap and
+///   fragment it (mug job, alternated runs: 419-433 MB peak against 458-508 MB, for about 8 s
+///   more system time of some 140 s CPU).
+///
 /// Call it first thing in `main`, before any thread starts; elsewhere than glibc it does nothing.
 /// (Not manifold's, but a foreign call: every `unsafe` of the crate is in this file.)
-pub fn share_one_allocator_arena() {
+pub fn tune_allocator() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets an allocator parameter; it reads no memory of ours, and an
     // unknown or refused parameter is reported by its return value (ignored: the default stays).
     unsafe {
         libc::mallopt(libc::M_ARENA_MAX, 1);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
     }
 }
 

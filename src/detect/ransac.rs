@@ -21,6 +21,7 @@
 //! [`CANDIDATES`] local draws per round, a shape of 1% of the remaining area is then missed
 //! with probability below 1e-4 (each draw hits it with probability about 1% x 1/2).
 
+use crate::hashing::HashMap;
 use super::cylinder_fit::fit_cylinder;
 use super::plane_fit::fit_plane;
 use super::primitive::Primitive;
@@ -96,7 +97,7 @@ pub struct Refused {
 /// Corner positions of `elements`, each weighted by a third of the area of every element of
 /// the set using it (duplicates merged), for least-squares refits.
 pub fn corner_points(s: &Surface, elements: &[u32]) -> Vec<(Point3<f64>, f64)> {
-    let mut weight: crate::hashing::HashMap<u32, f64> = crate::hashing::HashMap::with_capacity_and_hasher(elements.len() * 2, Default::default());
+    let mut weight: HashMap<u32, f64> = HashMap::with_capacity_and_hasher(elements.len() * 2, Default::default());
     for &t in elements {
         for &c in &s.corners[t as usize] {
             *weight.entry(c).or_insert(0.0) += s.area[t as usize] / 3.0;

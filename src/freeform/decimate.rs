@@ -21,6 +21,7 @@
 //! passes, the finer mesh is kept and reported (`within_triangle_limit` false); when nothing
 //! passes at all, the level-set mesh is kept and the caller is told.
 
+use crate::hashing::{HashMap, HashSet};
 use crate::mesh::bvh::TriangleBvh;
 use crate::mesh::Mesh;
 use nalgebra::Point3;
@@ -495,7 +496,7 @@ const THIN_ASPECT: f64 = 0.05;
 fn flip_thin(mesh: &mut Mesh, flagged: &[bool]) -> usize {
     let v = &mesh.vertices;
     let tris = &mut mesh.triangles;
-    let mut edge: crate::hashing::HashMap<(u32, u32), usize> = crate::hashing::HashMap::with_capacity_and_hasher(3 * tris.len(), Default::default());
+    let mut edge: HashMap<(u32, u32), usize> = HashMap::with_capacity_and_hasher(3 * tris.len(), Default::default());
     for (i, t) in tris.iter().enumerate() {
         for k in 0..3 {
             edge.insert((t[k], t[(k + 1) % 3]), i);
@@ -636,8 +637,8 @@ fn simplify_tiled(mesh: &Mesh, indices: &[u32], positions: &[[f32; 3]], lock: &[
 
 /// Welded ids of the end points of edges (of the flat triangle list `indices`) that are not
 /// shared by exactly two triangles running them in opposite directions.
-fn non_manifold_vertices(indices: &[u32], weld: &[u32]) -> crate::hashing::HashSet<u32> {
-    let mut directed: crate::hashing::HashMap<(u32, u32), u32> = crate::hashing::HashMap::default();
+fn non_manifold_vertices(indices: &[u32], weld: &[u32]) -> HashSet<u32> {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::default();
     for t in indices.chunks_exact(3) {
         for k in 0..3 {
             let e = (weld[t[k] as usize], weld[t[(k + 1) % 3] as usize]);
@@ -703,10 +704,10 @@ struct Measured {
 struct MeasureMemo {
     /// Per triangle of the candidate last asked about (empty before the first): its gap to
     /// the reference surface and whether it is tilted ([`triangle_gaps`]).
-    triangles: crate::hashing::HashMap<[u32; 3], (f64, bool)>,
+    triangles: HashMap<[u32; 3], (f64, bool)>,
     /// The triangles of the candidate last measured whole ([`measure`]), which the vertex
     /// distances below were taken to.
-    measured: crate::hashing::HashSet<[u32; 3]>,
+    measured: HashSet<[u32; 3]>,
     /// Per reference vertex: its distance to the previous candidate's surface and the triangle
     /// where it was reached.
     vertex_distance: Vec<f64>,
@@ -738,7 +739,7 @@ fn measure(
     memo: &mut MeasureMemo,
 ) -> Measured {
     let keys = triangle_keys(coarse, coarse_ids);
-    let current: crate::hashing::HashSet<[u32; 3]> = keys.iter().copied().collect();
+    let current: HashSet<[u32; 3]> = keys.iter().copied().collect();
     // The nearest point of `tree` within `bound` of `p`: its distance and the coarse triangle's
     // id (`subset` maps the tree's triangles to the coarse ones when it holds only some).
     let nearest_key = |tree: &TriangleBvh, subset: Option<&[usize]>, p: &Point3<f64>, bound: f64| {
@@ -925,7 +926,7 @@ mod tests {
         let indices: Vec<u32> = fine.triangles.iter().flatten().copied().collect();
         let mut memo = MeasureMemo::default();
         let mut lock = vec![false; fine.vertices.len()];
-        let mut previous: crate::hashing::HashSet<[u32; 3]> = Default::default();
+        let mut previous: HashSet<[u32; 3]> = Default::default();
         let mut reruns_mostly_unchanged = 0;
         for round in 0..4 {
             for (v, p) in fine.vertices.iter().enumerate() {
@@ -935,7 +936,7 @@ mod tests {
             }
             let out = simplify_tiled(&fine, &indices, &positions, &lock, 0.02);
             let (coarse, used) = compact(&fine, &out);
-            let keys: crate::hashing::HashSet<[u32; 3]> = coarse.triangles.iter().map(|t| t.map(|v| used[v as usize])).collect();
+            let keys: HashSet<[u32; 3]> = coarse.triangles.iter().map(|t| t.map(|v| used[v as usize])).collect();
             if round > 0 && 2 * keys.difference(&previous).count() < keys.len() {
                 reruns_mostly_unchanged += 1;
             }

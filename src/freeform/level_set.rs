@@ -473,6 +473,17 @@ mod tests {
         move |p: &Point3<f64>| r - p.coords.norm()
     }
 
+    /// A ball of radius 3 at x = -3 and one of `radius` at (3, `y`, 0), joined along the x axis
+    /// by a rod of radius `neck` reaching `half_length` either side of the origin.
+    fn dumbbell(radius: f64, y: f64, neck: f64, half_length: f64) -> impl Fn(&Point3<f64>) -> f64 + Sync {
+        move |p: &Point3<f64>| {
+            let a = 3.0 - (p - Point3::new(-3.0, 0.0, 0.0)).norm();
+            let b = radius - (p - Point3::new(3.0, y, 0.0)).norm();
+            let rod = (neck - (p.y * p.y + p.z * p.z).sqrt()).min(half_length - p.x.abs());
+            a.max(b).max(rod)
+        }
+    }
+
     fn cube(min: f64, max: f64) -> Aabb {
         Aabb { min: Point3::new(min, min, min), max: Point3::new(max, max, max) }
     }
@@ -496,13 +507,8 @@ mod tests {
     #[test]
     fn the_same_solid_as_manifolds_level_set_on_the_same_lattice() {
         // Two balls joined by a thin neck and a separate third: manifold meshes all of its box.
-        let f = |p: &Point3<f64>| {
-            let a = 3.0 - (p - Point3::new(-3.0, 0.0, 0.0)).norm();
-            let b = 3.0 - (p - Point3::new(3.0, 0.0, 0.0)).norm();
-            let neck = 0.8 - (p.y * p.y + p.z * p.z).sqrt();
-            let c = 2.0 - (p - Point3::new(0.0, 7.0, 0.0)).norm();
-            a.max(b).max(neck.min(4.0 - p.x.abs())).max(c)
-        };
+        let dumbbell = dumbbell(3.0, 0.0, 0.8, 4.0);
+        let f = |p: &Point3<f64>| dumbbell(p).max(2.0 - (p - Point3::new(0.0, 7.0, 0.0)).norm());
         let bounds = Aabb { min: Point3::new(-8.0, -4.0, -4.0), max: Point3::new(8.0, 10.0, 4.0) };
         let ours = mesh_level_set(&f, &Lattice { origin: bounds.min, spacing: 0.25, bounds }, &[Point3::new(-3.0, 0.0, 0.0), Point3::new(0.0, 7.0, 0.0)], 1e-3).unwrap();
         let theirs = crate::manifold::Solid::level_set_within(|q| f(&Point3::new(q[0], q[1], q[2])), bounds, 0.25, 0.0, 1e-3).unwrap();
@@ -547,12 +553,7 @@ mod tests {
 
     #[test]
     fn manifolds_mesher_reading_the_band_builds_what_it_builds_from_the_whole_field() {
-        let f = |p: &Point3<f64>| {
-            let a = 3.0 - (p - Point3::new(-3.0, 0.0, 0.0)).norm();
-            let b = 2.0 - (p - Point3::new(3.0, 0.5, 0.0)).norm();
-            let neck = 0.7 - (p.y * p.y + p.z * p.z).sqrt();
-            a.max(b).max(neck.min(3.5 - p.x.abs()))
-        };
+        let f = dumbbell(2.0, 0.5, 0.7, 3.5);
         let h = 0.25;
         let bounds = Aabb { min: Point3::new(-8.0, -5.0, -5.0), max: Point3::new(7.0, 5.0, 5.0) };
         let band = Band::flood(&f, &Lattice { origin: Point3::origin(), spacing: h, bounds }, &[Point3::new(-3.0, 0.0, 0.0)]).unwrap();

@@ -1262,7 +1262,7 @@ fn shell_level_set(
             );
         }
         let solid = solid?;
-        let reached = box_faces_reached(&solid.to_mesh(), &mesh_box, 1e-6 * res);
+        let reached = box_faces_reached(&solid.bounds(), &mesh_box, 1e-6 * res);
         if trace {
             eprintln!("[thicken] level-set box faces reached (-x -y -z +x +y +z): {reached:?}");
         }
@@ -1285,14 +1285,16 @@ fn shell_level_set(
 /// Times a shell's level-set box may grow where the surface reaches it (see `shell_level_set`).
 const MAX_BOX_GROWTHS: usize = 3;
 
-/// Which faces of `bounds` (-x, -y, -z, +x, +y, +z) have a vertex of `mesh` within `tol`.
-fn box_faces_reached(mesh: &Mesh, bounds: &Aabb, tol: f64) -> [bool; 6] {
+/// Which faces of `bounds` (-x, -y, -z, +x, +y, +z) a solid whose own bounds are `extent`
+/// (inside `bounds`) reaches within `tol`: its extreme vertices lie on them.
+fn box_faces_reached(extent: &Aabb, bounds: &Aabb, tol: f64) -> [bool; 6] {
     let mut reached = [false; 6];
-    for v in &mesh.vertices {
-        for k in 0..3 {
-            reached[k] |= (v[k] - bounds.min[k]).abs() <= tol;
-            reached[k + 3] |= (v[k] - bounds.max[k]).abs() <= tol;
-        }
+    if extent.is_empty() {
+        return reached;
+    }
+    for k in 0..3 {
+        reached[k] = (extent.min[k] - bounds.min[k]).abs() <= tol;
+        reached[k + 3] = (extent.max[k] - bounds.max[k]).abs() <= tol;
     }
     reached
 }
@@ -1348,16 +1350,17 @@ mod tests {
 
     /// A surface closed flat on the level-set box is seen on each face it lies on, and only there.
     #[test]
-    fn box_faces_reached_names_the_faces_a_mesh_lies_on() {
+    fn box_faces_reached_names_the_faces_a_solid_lies_on() {
         let cube = crate::manifold::Solid::cube([2.0, 3.0, 4.0], false).unwrap().to_mesh();
         let own = cube.bbox();
-        assert_eq!(box_faces_reached(&cube, &own, 1e-9), [true; 6]);
+        assert_eq!(box_faces_reached(&own, &own, 1e-9), [true; 6]);
         let mut taller = own;
         taller.max.z += 1.0;
         taller.min.x -= 0.5;
-        assert_eq!(box_faces_reached(&cube, &taller, 1e-9), [false, true, true, true, true, false]);
+        assert_eq!(box_faces_reached(&own, &taller, 1e-9), [false, true, true, true, true, false]);
         let wide = Aabb { min: own.min - Vector3::repeat(0.1), max: own.max + Vector3::repeat(0.1) };
-        assert_eq!(box_faces_reached(&cube, &wide, 1e-9), [false; 6]);
+        assert_eq!(box_faces_reached(&own, &wide, 1e-9), [false; 6]);
+        assert_eq!(box_faces_reached(&Aabb::empty(), &own, 1e-9), [false; 6]);
     }
 
     /// Two cubes meeting along an edge (one mesh, manifold by index, four triangles on that edge
