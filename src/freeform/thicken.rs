@@ -1115,9 +1115,10 @@ fn shell_level_set(
     // run again (the lattice cache answers the points already probed). The triangles the blend
     // sums over do not depend on the box, so they are found once.
     let blend_faces = region.blend_faces(object, &own.bvh);
-    // The narrow band's flood starts in the middle of the layer over every triangle touching
-    // the region, on both sides (an extrusion target's normals need not face out of its swept
-    // region); a piece of the solid over none of them would be under a triangle's size, a crumb.
+    // The narrow band's flood starts in the middle of the layer over the centre and corners of
+    // every triangle touching the region, on both sides (an extrusion target's normals need not
+    // face out of its swept region); a piece of the solid none of these lies in is left out (on
+    // the mug job 48 lattice points in all, next to the shells; see `level_set`).
     let seeds: Vec<Point3<f64>> = (0..object.triangles.len())
         .filter(|&tri| region.touches(tri))
         .flat_map(|tri| {
